@@ -1,0 +1,21 @@
+# tihdp-eval: roll a controller out on a scenario and report TCR / FTCR (paper Sec. V-D).
+# Example: tihdp-eval policy=scripted task=paper_2L1M1H_3R episodes=20 seed=0
+defaults:
+  - base/task               # every scenario field's default (tihdp/config/schema.py), so task.<field>= always works
+  - task: paper_2L1M1H_3R   # a file of tasks/ (or of <dir>/task/ with --config-dir <dir>)
+  - physics: default        # conf/physics/
+  - policy: scripted        # conf/policy/: scripted | random
+  - _self_
+
+episodes: 20                # evaluation episodes; episode e is reset with seed + e
+seed: 0                     # seed of the first episode
+out: null                   # optional extra path for the JSON summary (also written to <run dir>/eval.json)
+
+hydra:
+  run:
+    dir: runs/eval/${hydra:runtime.choices.task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/eval-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra:job.num}
+  job:
+    chdir: false

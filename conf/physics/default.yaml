@@ -1,0 +1,24 @@
+# Physics shared by every scenario. Fields and allowed values: tihdp/config/schema.py (PhysicsConfig).
+# The ManiSkill task and the fast vectorized env both build their scenes from these values.
+control_freq: 10             # Hz, command rate (paper: 10 Hz)
+sim_substeps: 5              # PhysX steps per control step (sim_freq = 50 Hz)
+gravity: 9.81                # m/s^2
+disc:                        # every object is the same disc; only its mass differs
+  radius: 0.25               # m
+  height: 0.12               # m
+friction:                    # one material for ground, chassis and discs
+  static: 0.5
+  dynamic: 0.5
+  restitution: 0.0
+robot:                       # TurtleBot3 Waffle Pi (ROBOTIS) and the planar base drive
+  max_linear_velocity: 0.26  # m/s, 'forward' / 'backward'
+  max_angular_velocity: 1.82 # rad/s, 'left' / 'right'
+  drive_damping: 1000.0      # N s/m, velocity-drive gain of the x and y base joints
+  drive_force_limit: 20.0    # N per base joint: the pushing force that decides the weight classes
+  turn_damping: 100.0        # N m s/rad, velocity-drive gain of the yaw joint
+  turn_torque_limit: 1.0     # N m, so that spinning against a disc cannot shove a medium one
+solver:                      # PhysX settings
+  position_iterations: 15
+  velocity_iterations: 1
+  contact_offset: 0.02       # m
+  enhanced_determinism: false

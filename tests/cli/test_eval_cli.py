@@ -1,0 +1,70 @@
+"""``tihdp-eval`` as a user runs it: summary JSON, seeds, scenario files kept elsewhere, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+EXE = shutil.which("tihdp-eval")
+
+
+def run(args, cwd):
+    cmd = [EXE] if EXE else [sys.executable, "-m", "tihdp.cli.eval"]
+    return subprocess.run(cmd + args, cwd=cwd, capture_output=True, text=True, timeout=300)
+
+
+def test_scripted_summary_and_reproducible(tmp_path):
+    out = tmp_path / "a.json"
+    r = run(["policy=scripted", "task=tiny", "episodes=2", "seed=3", f"out={out}"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "TCR=" in r.stdout and "FTCR=" in r.stdout
+    data = json.loads(out.read_text())
+    for key in ("tcr_mean", "ftcr_mean", "episodes", "seed", "task", "per_episode"):
+        assert key in data
+    assert data["episodes"] == 2 and data["seed"] == 3 and data["task"] == "tiny"
+    assert [e["seed"] for e in data["per_episode"]] == [3, 4]
+    obj = data["per_episode"][0]["objects"][0]
+    assert set(obj) >= {"weight_class", "displacement", "final_goal_distance", "delivered"}
+    run_dirs = list((tmp_path / "runs" / "eval" / "tiny").iterdir())
+    assert len(run_dirs) == 1 and json.loads((run_dirs[0] / "eval.json").read_text())["tcr_mean"] == data["tcr_mean"]
+
+    again = tmp_path / "b.json"
+    assert run(["policy=scripted", "task=tiny", "episodes=2", "seed=3", f"out={again}"], tmp_path).returncode == 0
+    assert json.loads(again.read_text())["per_episode"] == data["per_episode"]
+
+
+def test_scenario_outside_the_repository(tmp_path):
+    (tmp_path / "mine" / "task").mkdir(parents=True)
+    (tmp_path / "mine" / "task" / "two_light.yaml").write_text(
+        "name: two_light\nnum_robots: 2\nobjects: {light: 2, medium: 0, heavy: 0}\nepisode_length: 20\n"
+        "num_nearest_objects: 2\nnum_nearest_robots: 1\n")
+    r = run(["--config-dir", str(tmp_path / "mine"), "task=two_light", "episodes=1", f"out={tmp_path}/o.json"],
+            tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((tmp_path / "o.json").read_text())
+    assert data["task"] == "two_light" and len(data["per_episode"][0]["objects"]) == 2
+
+
+@pytest.mark.parametrize(
+    "yaml_text, args, message",
+    [
+        ("name: bad\nnum_robots: -2\n", ["task=bad"], "error: task.num_robots: must be >= 1 (got -2)"),
+        ("name: bad\nmass: {medium: -1.0}\n", ["task=bad"], "error: task.mass.medium: must be > 0.0 (got -1.0)"),
+        ("name: bad\nnum_robot: 3\n", ["task=bad"], "error: task.num_robot: unknown key; allowed: name, num_robots"),
+        ("name: bad\n", ["task=bad", "task.num_nearest_robots=5"], "error: task.num_nearest_robots: J must be"),
+        ("name: bad\n", ["task=bad", "+episods=2"], "error: episods: unknown key"),
+    ],
+)
+def test_bad_input_one_line_error(tmp_path, yaml_text, args, message):
+    (tmp_path / "mine" / "task").mkdir(parents=True)
+    (tmp_path / "mine" / "task" / "bad.yaml").write_text(yaml_text)
+    r = run(["--config-dir", str(tmp_path / "mine"), *args], tmp_path)
+    assert r.returncode == 2
+    lines = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and lines[0].startswith(message), r.stderr
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "runs").exists(), "a failed run must leave no run directory behind"

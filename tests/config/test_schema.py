@@ -1,0 +1,92 @@
+"""Scenario and physics files: every shipped file validates; bad values fail naming the field."""
+
+from __future__ import annotations
+
+import pytest
+from omegaconf import OmegaConf
+
+from tihdp.config import ConfigError, TaskConfig, load_physics, load_task, to_typed
+from tihdp.config.load import shipped_tasks
+
+
+def test_shipped_scenarios_validate():
+    names = shipped_tasks()
+    assert {"paper_2L1M1H_3R", "paper_3L1M1H_3R", "paper_3L2M1H_3R", "paper_3L2M1H_4R", "tiny"} <= set(names)
+    for name in names:
+        task = load_task(name)
+        assert task.name == name
+
+
+def test_paper_training_scenario_matches_table_1(paper_task):
+    assert paper_task.num_robots == 3
+    assert (paper_task.objects.light, paper_task.objects.medium, paper_task.objects.heavy) == (2, 1, 1)
+    assert paper_task.goal_radius == pytest.approx(0.1)
+    assert paper_task.episode_length == 400
+    assert paper_task.num_objects == 4 and paper_task.num_transportable == 3
+
+
+def test_table_3_scenarios():
+    expect = {"paper_3L1M1H_3R": (3, 3, 1, 1), "paper_3L2M1H_3R": (3, 3, 2, 1), "paper_3L2M1H_4R": (4, 3, 2, 1)}
+    for name, (n, light, medium, heavy) in expect.items():
+        t = load_task(name)
+        assert (t.num_robots, t.objects.light, t.objects.medium, t.objects.heavy) == (n, light, medium, heavy)
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ({"num_robots": 0}, "task.num_robots"),
+        ({"num_robots": "three"}, "task.num_robots"),
+        ({"objects.light": -1}, "task.objects.light"),
+        ({"mass.medium": -2.0}, "task.mass.medium"),
+        ({"mass.heavy": 0.0}, "task.mass.heavy"),
+        ({"goal_radius": 0.0}, "task.goal_radius"),
+        ({"layout.object_circle": -1.0}, "task.layout.object_circle"),
+        ({"layout.robot_spread": -0.1}, "task.layout.robot_spread"),
+        ({"episode_length": 0}, "task.episode_length"),
+        ({"num_nearest_objects": 5}, "task.num_nearest_objects"),
+        ({"num_nearest_robots": 3}, "task.num_nearest_robots"),
+        ({"num_robot": 3}, "task.num_robot"),
+        ({"layout.goal_radius": 3.0}, "task.layout.goal_radius"),
+    ],
+)
+def test_bad_task_values_name_the_field(override, field):
+    node = OmegaConf.load(__import__("tihdp.paths").paths.task_dir() / "paper_2L1M1H_3R.yaml")
+    for key, value in override.items():
+        OmegaConf.update(node, key, value, force_add=True)
+    with pytest.raises(ConfigError) as info:
+        to_typed(node, TaskConfig, "task")
+    message = str(info.value)
+    assert message.startswith(field + ":"), message
+    assert "\n" not in message
+
+
+def test_unknown_key_lists_the_allowed_ones():
+    with pytest.raises(ConfigError, match=r"task\.layout\.radius: unknown key; allowed: robot_circle"):
+        to_typed({"layout": {"radius": 1.0}}, TaskConfig, "task")
+
+
+def test_zero_objects_rejected():
+    with pytest.raises(ConfigError, match=r"^task\.objects:"):
+        to_typed({"objects": {"light": 0, "medium": 0, "heavy": 0}}, TaskConfig, "task")
+
+
+def test_physics_rules():
+    assert load_physics().sim_freq == 50
+    with pytest.raises(ConfigError, match=r"^physics\.robot\.drive_force_limit: must be > 0"):
+        load_physics(**{"robot.drive_force_limit": 0.0})
+    with pytest.raises(ConfigError, match=r"^physics\.sim_substeps:"):
+        load_physics(sim_substeps=0)
+
+
+def test_scenario_file_anywhere(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("name: mine\nnum_robots: 2\nobjects: {light: 1, medium: 1, heavy: 0}\n"
+                    "num_nearest_objects: 2\nnum_nearest_robots: 1\n")
+    task = load_task(path)
+    assert (task.num_robots, task.num_objects, task.episode_length) == (2, 2, 400)
+
+
+def test_unknown_shipped_name():
+    with pytest.raises(ConfigError, match=r"^task: unknown scenario 'nope'; shipped: .*tiny"):
+        load_task("nope")

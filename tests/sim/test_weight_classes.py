@@ -1,0 +1,37 @@
+"""The weight classes are a property of the physics: a scripted straight push decides them (docs/physics.md)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tihdp.config import load_task
+from tihdp.config.load import shipped_tasks
+from tihdp.sim.calibration import straight_push
+
+MOVES = 0.5  # m in 4 s: free pushing covers ~1.0 m at 0.26 m/s
+STAYS = 0.02  # m
+
+
+def test_one_robot_moves_a_light_disc(physics, paper_task):
+    assert straight_push(physics, paper_task.mass.light, num_robots=1) > MOVES
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 45.0])
+def test_one_robot_cannot_move_a_medium_disc(physics, paper_task, heading_deg):
+    # 45 deg is the worst case: each world-axis base joint gives its full force limit, sqrt(2) times one
+    assert straight_push(physics, paper_task.mass.medium, num_robots=1, heading=math.radians(heading_deg)) < STAYS
+
+
+def test_two_robots_move_a_medium_disc(physics, paper_task):
+    assert straight_push(physics, paper_task.mass.medium, num_robots=2) > MOVES
+
+
+def test_largest_team_cannot_move_a_heavy_disc(physics):
+    tasks = [load_task(name) for name in shipped_tasks()]
+    largest = max(t.num_robots for t in tasks)
+    assert largest >= 4
+    for mass in {t.mass.heavy for t in tasks}:
+        for heading in (0.0, 45.0):
+            assert straight_push(physics, mass, num_robots=largest, heading=math.radians(heading)) < STAYS

@@ -1,0 +1,67 @@
+"""What every tihdp console entry point shares: config validation, one-line errors, run-dir hygiene."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import shutil
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hydra.core.hydra_config import HydraConfig
+
+from tihdp.config.validate import ConfigError
+
+
+def fail(message: str, code: int = 2) -> None:
+    """Print ``error: <message>`` on one line to stderr and exit with ``code``."""
+    print(f"error: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
+def _discard_fresh_run_dir() -> None:
+    """Remove the run directory Hydra made for this job if it holds nothing but Hydra's own files."""
+    try:
+        out = Path(HydraConfig.get().runtime.output_dir)
+    except ValueError:
+        return
+    if not out.is_dir() or not all(p.name == ".hydra" or p.suffix == ".log" for p in out.iterdir()):
+        return
+    shutil.rmtree(out, ignore_errors=True)
+    # and the parents Hydra made for it (runs/eval/<task>/), as long as they are empty, up to the cwd
+    cwd = Path.cwd().resolve()
+    for parent in out.resolve().parents:
+        if parent == cwd or cwd not in parent.parents:
+            break
+        try:
+            parent.rmdir()
+        except OSError:
+            break
+
+
+def one_line_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Wrap a Hydra task function: a :class:`ConfigError` becomes a one-line message, exit status 2, and the
+    run directory Hydra created for the job is removed, so that bad input leaves nothing half-written."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ConfigError as err:
+            _discard_fresh_run_dir()
+            fail(str(err))
+
+    return wrapper
+
+
+def write_json(path: str | os.PathLike, data: dict) -> Path:
+    """Write ``data`` as JSON atomically (temporary file, then rename): readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    os.replace(tmp, path)
+    return path

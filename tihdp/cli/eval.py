@@ -1,0 +1,92 @@
+"""``tihdp-eval``: evaluate a controller on a scenario; prints TCR / FTCR and writes ``<run dir>/eval.json``.
+
+    tihdp-eval policy=scripted task=paper_2L1M1H_3R episodes=20 seed=0
+    tihdp-eval policy=random task=tiny episodes=5 out=/tmp/random.json
+    tihdp-eval --config-dir ~/my_scenarios task=my_scenario     # ~/my_scenarios/task/my_scenario.yaml
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from tihdp.cli.common import one_line_errors, write_json
+from tihdp.config.schema import PhysicsConfig, RandomPolicyConfig, ScriptedPolicyConfig, TaskConfig
+from tihdp.config.store import register_configs
+from tihdp.config.validate import ConfigError, check_rules, to_typed
+from tihdp.paths import config_dir
+
+POLICIES = {"scripted": ScriptedPolicyConfig, "random": RandomPolicyConfig}
+"""Controllers selectable with ``policy=<name>`` (conf/policy/<name>.yaml)."""
+
+
+def make_controller(policy_cfg, physics: PhysicsConfig, seed: int):
+    """Build the controller a validated policy config names."""
+    from tihdp.control.scripted import RandomCommands, ScriptedPusher
+
+    if isinstance(policy_cfg, ScriptedPolicyConfig):
+        return ScriptedPusher(policy_cfg, physics)
+    return RandomCommands(seed)
+
+
+def parse(cfg: DictConfig):
+    """Validate the composed config; returns (task, physics, policy, episodes, seed, out)."""
+    task = to_typed(cfg.get("task"), TaskConfig, "task")
+    physics = to_typed(cfg.get("physics"), PhysicsConfig, "physics")
+    policy_node = cfg.get("policy")
+    name = policy_node.get("name") if isinstance(policy_node, DictConfig) else None
+    if name not in POLICIES:
+        raise ConfigError("policy.name", f"must be one of {', '.join(POLICIES)} (got {name!r})")
+    policy = to_typed(policy_node, POLICIES[name], "policy")
+    top = {k: v for k, v in cfg.items() if k not in ("task", "physics", "policy")}
+    unknown = set(top) - {"episodes", "seed", "out"}
+    if unknown:
+        raise ConfigError(sorted(unknown)[0], "unknown key; allowed: task, physics, policy, episodes, seed, out")
+    from tihdp.config.schema import EvalConfig
+
+    run = EvalConfig(task=task, physics=physics, policy=policy, episodes=top.get("episodes", 20),
+                     seed=top.get("seed", 0), out=top.get("out"))
+    for field in ("episodes", "seed"):
+        if not isinstance(getattr(run, field), int) or isinstance(getattr(run, field), bool):
+            raise ConfigError(field, f"must be an integer (got {getattr(run, field)!r})")
+    check_rules(run, "")
+    return run
+
+
+@hydra.main(config_path=str(config_dir()), config_name="eval", version_base="1.3")
+@one_line_errors
+def _main(cfg: DictConfig) -> dict:
+    run = parse(cfg)
+    from tihdp.eval.rollout import run_episodes
+    from tihdp.sim.task import TransportEnv
+
+    env = TransportEnv(task=run.task, physics=run.physics, render_backend="none", sim_backend="physx_cpu")
+    controller = make_controller(run.policy, run.physics, run.seed)
+    t0 = time.perf_counter()
+    result = run_episodes(env, controller, run.episodes, run.seed)
+    env.close()
+    summary = dict(task=run.task.name, policy=run.policy.name, episodes=run.episodes, seed=run.seed,
+                   tcr_mean=result["tcr_mean"], ftcr_mean=result["ftcr_mean"], tcr_std=result["tcr_std"],
+                   ftcr_std=result["ftcr_std"], wall_time_s=time.perf_counter() - t0,
+                   per_episode=result["per_episode"], config=OmegaConf.to_container(cfg, resolve=True))
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    write_json(run_dir / "eval.json", summary)
+    if run.out:
+        write_json(run.out, summary)
+    print(f"task={run.task.name} policy={run.policy.name} episodes={run.episodes} seed={run.seed} "
+          f"TCR={summary['tcr_mean']:.3f} FTCR={summary['ftcr_mean']:.3f} -> {run_dir / 'eval.json'}")
+    return summary
+
+
+def main() -> None:
+    """Console entry point."""
+    register_configs()
+    _main()
+
+
+if __name__ == "__main__":
+    main()
