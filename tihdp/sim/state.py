@@ -32,8 +32,10 @@ class TransportState:
     delivered: torch.Tensor
 
 
-def delivered(object_pos: torch.Tensor, goal_pos: torch.Tensor, goal_radius: float) -> torch.Tensor:
-    """Completion of each object, re-evaluated every step: an object pushed back out counts as not done again.
+def delivered(object_pos, goal_pos, goal_radius: float):
+    """Completion of each object, ``||z - z*|| <= D``, re-evaluated every step: an object pushed back out counts as
+    not done again. Works on torch tensors and numpy arrays alike (squared distances, the same float32 arithmetic
+    in both), so the fast env's workers and the ManiSkill task apply the identical rule.
 
     Args:
         object_pos: Shape: (num_envs, num_objects, 2).
@@ -41,9 +43,22 @@ def delivered(object_pos: torch.Tensor, goal_pos: torch.Tensor, goal_radius: flo
         goal_radius: D in metres.
 
     Returns:
-        Bool tensor. Shape: (num_envs, num_objects).
+        Bool tensor / array. Shape: (num_envs, num_objects).
     """
-    return torch.linalg.vector_norm(object_pos - goal_pos, dim=-1) <= goal_radius
+    return ((object_pos - goal_pos) ** 2).sum(-1) <= goal_radius**2
+
+
+def all_transported(delivered_now, transportable):
+    """Episode success: every transportable (light or medium) object is delivered. Torch or numpy.
+
+    Args:
+        delivered_now: Shape: (num_envs, num_objects).
+        transportable: Object class < 2. Shape: (num_objects,) or (num_envs, num_objects).
+
+    Returns:
+        Shape: (num_envs,).
+    """
+    return (delivered_now | ~transportable).all(-1)
 
 
 def task_completion(delivered_now: torch.Tensor, object_class: torch.Tensor) -> torch.Tensor:

@@ -17,7 +17,7 @@ from tihdp.control.commands import command_table, commands_to_velocity
 from tihdp.sim import builders
 from tihdp.sim.agent import agent_class
 from tihdp.sim.layout import sample_layout
-from tihdp.sim.state import TransportState, delivered, object_progress_reward, task_completion
+from tihdp.sim.state import TransportState, all_transported, delivered, object_progress_reward, task_completion
 
 CLASS_COLOURS = ([0.2, 0.7, 0.3, 1.0], [0.95, 0.65, 0.1, 1.0], [0.8, 0.15, 0.15, 1.0])
 GPU_SPACING = 40.0
@@ -185,7 +185,7 @@ class TransportEnv(BaseEnv):
     def evaluate(self) -> dict:
         s = self.transport_state()
         tcr = task_completion(s.delivered, s.object_class)
-        return dict(success=tcr >= 1.0, tcr=tcr, delivered=s.delivered)
+        return dict(success=all_transported(s.delivered, s.object_class < 2), tcr=tcr, delivered=s.delivered)
 
     def _get_obs_extra(self, info: dict) -> dict:
         # ManiSkill's flat "state" obs mode stacks 2-D tensors: flatten the entity dimension here; the batch-first

@@ -1,0 +1,189 @@
+"""Throughput of the CPU simulation against its physical limit, measured in one run.
+
+(a) bare PhysX: a minimal SAPIEN loop over the same scene (set drive targets, step, read poses), with the same
+    processes and copies per process as (b);
+(b) the vectorized env (TransportVecEnv) with random commands;
+(c) the full training loop: rsl-rl's OnPolicyRunner with PPO on the robot-control adapter (collection + update).
+Each is measured in ``--rounds`` interleaved rounds (the machines are noisy); ratios are per round, and the
+median is reported. Then the scaling: (b) for E in {1, 8, 32, 64} and for scenarios of 3 robots / 4 objects,
+4 / 6 and 8 / 12. The last line is JSON.
+
+    python scripts/bench_throughput.py                      # full run (~3 min on 2 cores)
+    python scripts/bench_throughput.py --rounds 1 --no-scaling
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import statistics
+import time
+
+import torch
+
+from tihdp.config import load_physics, load_task
+from tihdp.config.schema import TaskConfig
+from tihdp.sim.vec.env import TransportVecEnv
+
+
+def rss_mb(pid: int) -> float:
+    """Resident memory of a process in MiB (Linux /proc)."""
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def random_commands(num_envs: int, num_robots: int, steps: int, seed: int) -> list[torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return [torch.randint(0, 9, (num_envs, num_robots), generator=g) for _ in range(steps)]
+
+
+def env_vs_bare(env: TransportVecEnv, steps: int, rounds: int) -> list[dict]:
+    """Interleaved bursts on the same scenes and processes: (a) bare PhysX, then (b) env.step."""
+    rows = []
+    for r in range(rounds):
+        t_a = env.bare_physx_seconds(steps, seed=r)
+        commands = random_commands(env.num_envs, env.num_robots, steps, seed=r)
+        env.reset()
+        t0 = time.perf_counter()
+        for c in commands:
+            env.step(c)
+        t_b = time.perf_counter() - t0
+        rows.append(dict(physx=env.num_envs * steps / t_a, env=env.num_envs * steps / t_b, env_ratio=t_a / t_b))
+    return rows
+
+
+def memory_per_env(env: TransportVecEnv) -> float:
+    """Resident MiB of the main process and the workers, per env copy."""
+    pids = [os.getpid()] + [p.pid for p, *_ in env._workers]
+    return sum(rss_mb(p) for p in pids) / env.num_envs
+
+
+def train_cfg(steps_per_env: int) -> dict:
+    """PPO on the robot-control layer: Table II's [256, 128, 64] MLPs, the 9-command categorical."""
+    mlp = {"class_name": "MLPModel", "hidden_dims": [256, 128, 64], "activation": "elu", "obs_normalization": True}
+    return {
+        "num_steps_per_env": steps_per_env,
+        "save_interval": 10**9,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": {"class_name": "PPO", "learning_rate": 3e-4, "entropy_coef": 0.01, "num_learning_epochs": 5,
+                      "num_mini_batches": 4, "schedule": "fixed"},
+        "actor": {**mlp, "distribution_cfg": {"class_name": "tihdp.learn.distributions:CategoricalDistribution",
+                                              "num_categories": 9}},
+        "critic": mlp,
+    }
+
+
+def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, seed: int = 0) -> list[dict]:
+    """Interleaved: one OnPolicyRunner.learn iteration (collection + PPO update), then a bare-PhysX burst of the
+    same number of steps on the same scenes."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    from tihdp.learn.adapter import RobotControlVecEnv
+
+    torch.manual_seed(seed)
+    adapter = RobotControlVecEnv(env)
+    rows = []
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = OnPolicyRunner(adapter, train_cfg(steps_per_env), log_dir=None)
+        runner.learn(num_learning_iterations=1)  # warm-up
+        for it in range(iterations):
+            torch.set_num_threads(os.cpu_count() or 1)  # the update may use every core; workers idle meanwhile
+            t0 = time.perf_counter()
+            runner.learn(num_learning_iterations=1)
+            t_c = time.perf_counter() - t0
+            torch.set_num_threads(1)
+            t_a = env.bare_physx_seconds(steps_per_env, seed=100 + it)
+            adapter.reset()
+            rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c))
+    return rows
+
+
+def scaling_point(task, physics, num_envs, workers, steps) -> dict:
+    """Median over 3 interleaved rounds of (a) and (b) for one configuration."""
+    env = TransportVecEnv(task, physics, num_envs=num_envs, num_workers=workers)
+    rows = env_vs_bare(env, steps, rounds=3)
+    env.close()
+    return {k: round(statistics.median(r[k] for r in rows), 3 if k == "env_ratio" else 0) for k in rows[0]}
+
+
+def scenario(num_robots: int, num_objects: int) -> TaskConfig:
+    """A scenario of N robots and M objects (M // 2 light, the rest split medium / heavy) on the paper's layout."""
+    heavy = max(1, num_objects // 6)
+    medium = max(1, num_objects // 4)
+    return load_task("paper_2L1M1H_3R", name=f"{num_robots}R_{num_objects}O", num_robots=num_robots,
+                     **{"objects.light": num_objects - medium - heavy, "objects.medium": medium,
+                        "objects.heavy": heavy, "num_nearest_robots": min(2, num_robots - 1)})
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", default="paper_2L1M1H_3R")
+    parser.add_argument("--num-envs", type=int, default=64)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--steps", type=int, default=100, help="control steps per burst")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--train-iterations", type=int, default=4)
+    parser.add_argument("--steps-per-env", type=int, default=64, help="rollout length per PPO update")
+    parser.add_argument("--no-train", action="store_true")
+    parser.add_argument("--no-scaling", action="store_true")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    physics = load_physics()
+    task = load_task(args.task)
+    e, w = args.num_envs, min(args.workers, args.num_envs)
+    print(f"scene {task.name}: {task.num_robots} robots, {task.num_objects} objects; E={e} copies over {w} "
+          f"processes; {physics.sim_substeps} PhysX substeps per 10 Hz step; torch {torch.__version__}")
+
+    env = TransportVecEnv(task, physics, num_envs=e, num_workers=w, seed=0)
+    rows = env_vs_bare(env, args.steps, args.rounds)
+    for r, row in enumerate(rows):
+        print(f"round {r}: bare PhysX {row['physx']:,.0f} env-steps/s, env {row['env']:,.0f} ({row['env_ratio']:.2f})")
+    memory = memory_per_env(env)
+    if not args.no_train:
+        train = train_vs_bare(env, args.train_iterations, args.steps_per_env)
+        for r, row in enumerate(train):
+            print(f"iteration {r}: training loop {row['train']:,.0f} env-steps/s ({row['train_ratio']:.2f} of bare)")
+    env.close()
+
+    med = {k: statistics.median(row[k] for row in rows) for k in rows[0]}
+    med["mem"] = memory
+    if not args.no_train:
+        med.update({k: statistics.median(row[k] for row in train) for k in train[0]})
+    print(f"\n(a) bare PhysX        {med['physx']:>9,.0f} env-steps/s   1.00")
+    print(f"(b) vectorized env    {med['env']:>9,.0f} env-steps/s   {med['env_ratio']:.2f} of (a)")
+    if "train" in med:
+        print(f"(c) training loop     {med['train']:>9,.0f} env-steps/s   {med['train_ratio']:.2f} of (a)")
+    print(f"resident memory       {med['mem']:>9.1f} MiB per env (all processes)")
+
+    result = dict(task=task.name, num_envs=e, workers=w, substeps=physics.sim_substeps,
+                  physx_steps_per_s=round(med["physx"]), env_steps_per_s=round(med["env"]),
+                  env_ratio=round(med["env_ratio"], 3), mem_mib_per_env=round(med["mem"], 2))
+    if "train" in med:
+        result.update(train_steps_per_s=round(med["train"]), train_ratio=round(med["train_ratio"], 3))
+
+    if not args.no_scaling:
+        print("\nscaling in E (vectorized env, random commands):")
+        result["scaling_envs"] = {}
+        for n_envs in (1, 8, 32, 64):
+            row = scaling_point(task, physics, n_envs, min(w, n_envs), args.steps)
+            result["scaling_envs"][n_envs] = row
+            print(f"  E={n_envs:>3}: {row['env']:>9,.0f} env-steps/s  bare {row['physx']:>9,.0f}  "
+                  f"({row['env_ratio']:.2f})")
+        print("scaling in bodies (E=32):")
+        result["scaling_bodies"] = {}
+        for n, m in ((3, 4), (4, 6), (8, 12)):
+            row = scaling_point(scenario(n, m), physics, 32, min(w, 32), args.steps)
+            result["scaling_bodies"][f"{n}R_{m}O"] = row
+            print(f"  {n} robots / {m:>2} objects: {row['env']:>9,.0f} env-steps/s  bare {row['physx']:>9,.0f}  "
+                  f"({row['env_ratio']:.2f}); {row['env'] * (n + m):,.0f} body-steps/s")
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

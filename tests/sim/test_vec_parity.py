@@ -1,0 +1,38 @@
+"""One task definition: the fast vectorized env and the registered ManiSkill task give the same trajectories."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from tihdp.config import ScriptedPolicyConfig, load_task
+from tihdp.control.scripted import ScriptedPusher
+from tihdp.sim.task import TransportEnv
+from tihdp.sim.vec.env import TransportVecEnv
+
+STEPS = 150
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_same_seed_same_commands_same_trajectory(physics, seed):
+    task = load_task("paper_2L1M1H_3R")
+    reference = TransportEnv(task=task, physics=physics, render_backend="none")
+    fast = TransportVecEnv(task, physics, num_envs=1, num_workers=0, autoreset=False)
+    pusher = ScriptedPusher(ScriptedPolicyConfig(), physics)  # drives into the discs: pushing contacts
+    reference.reset(seed=seed)
+    fast_state = fast.reset([0], [seed])
+    ref_state = reference.transport_state()
+    start = ref_state.object_pos.clone()
+    for name in ("robot_pose", "object_pos", "goal_pos"):
+        torch.testing.assert_close(getattr(fast_state, name), getattr(ref_state, name), rtol=0, atol=1e-6)
+    for _ in range(STEPS):
+        commands = pusher.act(ref_state)
+        reference.step(commands)
+        fast_state = fast.step(commands).state
+        ref_state = reference.transport_state()
+        for name in ("robot_pose", "robot_vel", "object_pos", "object_vel"):
+            torch.testing.assert_close(getattr(fast_state, name), getattr(ref_state, name), rtol=0, atol=1e-5)
+    pushed = torch.linalg.vector_norm(ref_state.object_pos - start, dim=-1).max()
+    assert pushed > 0.3, "the trajectory must include pushing contacts"
+    reference.close()
+    fast.close()

@@ -1,0 +1,101 @@
+"""The one adapter between the vectorized transport env and rsl-rl: one agent per (env, robot).
+
+``RobotControlVecEnv`` implements ``rsl_rl.env.VecEnv`` over a :class:`~tihdp.sim.vec.env.TransportVecEnv`
+(or anything with its ``reset`` / ``step`` / ``num_envs`` / ``num_robots`` / ``task``). Robots are flattened
+into rsl-rl's batch here and only here: row ``b * N + i`` is robot i of env b. Every robot acts on its own o_lo
+(actor group ``policy``); the centralised critic (MAPPO) also sees the global state with the objects' masses
+(group ``critic``). The action is one command index per robot, encoded for
+:class:`~tihdp.learn.distributions.CategoricalDistribution` (``num_actions = 1``). The robot's target l* comes
+from ``target_fn``; by default the nearest untransported object.
+
+Shapes: observations (num_envs * num_robots, F); rewards and dones (num_envs * num_robots,).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from tihdp.control.commands import STOP
+from tihdp.control.observation import robot_control_obs
+from tihdp.control.reward import ControlRewardScales, robot_control_reward
+from tihdp.sim.state import TransportState, task_completion
+
+TargetFn = Callable[[TransportState], tuple[torch.Tensor, torch.Tensor]]
+
+
+def nearest_untransported(state: TransportState) -> tuple[torch.Tensor, torch.Tensor]:
+    """l* = each robot's nearest undelivered object. Returns (target (B, N) long, has_target (B, N) bool)."""
+    d = torch.cdist(state.robot_pose[..., :2], state.object_pos)
+    d = d.masked_fill(state.delivered.unsqueeze(1), float("inf"))
+    return d.argmin(-1), torch.isfinite(d).any(-1)
+
+
+def global_state(state: TransportState) -> torch.Tensor:
+    """The critic's view of the whole scene, world frame, masses included. Shape: (B, N * 7 + M * 8)."""
+    yaw = state.robot_pose[..., 2:3]
+    robots = torch.cat([state.robot_pose[..., :2], torch.cos(yaw), torch.sin(yaw), state.robot_vel], -1)
+    objects = torch.cat([state.object_pos, state.goal_pos, state.object_vel, state.object_mass.unsqueeze(-1) / 10.0,
+                         state.delivered.unsqueeze(-1).float()], -1)
+    return torch.cat([robots.flatten(1), objects.flatten(1)], -1)
+
+
+class RobotControlVecEnv(VecEnv):
+    """rsl-rl ``VecEnv`` for the robot-control layer (see the module docstring)."""
+
+    def __init__(self, env, scales: ControlRewardScales | None = None, target_fn: TargetFn = nearest_untransported,
+                 device: str = "cpu"):
+        self.env = env
+        self.scales = scales or ControlRewardScales()
+        self.target_fn = target_fn
+        self.device = device
+        self.num_robots = env.num_robots
+        self.num_envs = env.num_envs * env.num_robots
+        self.num_actions = 1
+        self.max_episode_length = env.task.episode_length
+        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
+        self.cfg = {"task": env.task.name, "num_envs": env.num_envs, "num_robots": env.num_robots}
+        self.reset()
+
+    def reset(self) -> TensorDict:
+        """Start new episodes in every env; returns the observations."""
+        self._last = torch.full((self.env.num_envs, self.num_robots), STOP, dtype=torch.long)
+        self._state = self.env.reset()
+        self._target = self.target_fn(self._state)
+        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
+        return self.get_observations()
+
+    def _per_robot(self, x: torch.Tensor) -> torch.Tensor:
+        """(B,) -> (B * N,): an env-level value for each of its robots."""
+        return x.repeat_interleave(self.num_robots)
+
+    def get_observations(self) -> TensorDict:
+        target, has = self._target
+        o_lo = robot_control_obs(self._state, target, has, self._last)  # (B, N, F)
+        b, n, _ = o_lo.shape
+        critic = torch.cat([o_lo, global_state(self._state).unsqueeze(1).expand(-1, n, -1)], -1)
+        return TensorDict({"policy": o_lo.reshape(b * n, -1), "critic": critic.reshape(b * n, -1)},
+                          batch_size=[b * n], device=self.device)
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        commands = actions[..., 0].long().reshape(self.env.num_envs, self.num_robots).cpu()
+        target, has = self._target
+        out = self.env.step(commands)
+        terms = robot_control_reward(out.state, target, has, self.scales)  # eq 8 with the l* of this step
+        done = out.done
+        self._last = torch.where(done.unsqueeze(-1), torch.full_like(commands, STOP), commands)
+        self._state = out.next_state
+        self._target = self.target_fn(self._state)
+        self.episode_length_buf = self._per_robot(torch.where(done, 0, out.episode_step))
+        log = {f"Reward/{k}": v.mean() for k, v in terms.items() if k != "total"}
+        if done.any():
+            tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
+            log["Episode/tcr"] = tcr
+            log["Episode/ftcr"] = (tcr >= 1.0).float()
+            log["Episode/length"] = out.episode_step[done].float()
+        extras = {"time_outs": self._per_robot(out.truncated & ~out.terminated), "log": log}
+        rewards = terms["total"].reshape(-1)
+        return self.get_observations(), rewards.to(self.device), self._per_robot(done).to(self.device), extras

@@ -1,0 +1,187 @@
+"""Many copies of the transport scene side by side in one bare SAPIEN scene: the fast CPU path.
+
+Each copy is built by the same functions as the registered ManiSkill task (:mod:`tihdp.sim.builders`): the
+same URDF and loader settings, the same discs, ground, material, drives and PhysX settings. Commands become
+base-joint velocity targets exactly as ManiSkill's ``PDBaseForwardVelController`` computes them (float32
+torch, from the current yaw), so that a copy and the ManiSkill task step through the same trajectory
+(``tests/sim/test_vec_parity.py``). Copy 0 sits at the origin, the others on a square grid ``spacing`` apart.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import sapien
+import sapien.physx as physx
+import torch
+
+from tihdp.config.schema import PhysicsConfig, TaskConfig
+from tihdp.control.commands import command_table
+from tihdp.sim import builders
+from tihdp.sim.layout import Layout
+
+SPACING = 40.0
+"""Metres between copies: a robot drives at most ~10 m in a 400-step episode, so copies never meet."""
+
+
+def copy_offsets(num_copies: int, spacing: float = SPACING) -> np.ndarray:
+    """World (x, y) of each copy's origin on a square grid, copy 0 at (0, 0). Shape: (num_copies, 2)."""
+    side = max(1, math.ceil(math.sqrt(num_copies)))
+    idx = np.arange(num_copies)
+    return np.stack([idx % side, idx // side], -1).astype(np.float64) * spacing
+
+
+class BatchScene:
+    """``num_copies`` copies of one scenario in one SAPIEN scene, stepped together.
+
+    State is read into preallocated float32 arrays in each copy's own frame (the frame of the ManiSkill task):
+    ``robot_pose`` / ``robot_vel`` Shape: (num_copies, N, 3), ``object_pos`` / ``object_vel``
+    Shape: (num_copies, M, 2). Pass ``out`` (arrays of those names and shapes, e.g. numpy views of shared
+    memory) to have the state written there directly.
+    """
+
+    def __init__(self, task: TaskConfig, physics: PhysicsConfig, num_copies: int, spacing: float = SPACING,
+                 out: dict[str, np.ndarray] | None = None):
+        self.task, self.physics, self.num_copies = task, physics, num_copies
+        n, m = task.num_robots, task.num_objects
+        builders.apply_physx_settings(physics)
+        self.scene = sapien.Scene([physx.PhysxCpuSystem()])
+        self.scene.timestep = 1.0 / physics.sim_freq
+        self.offsets = copy_offsets(num_copies, spacing)
+
+        ground = self.scene.create_actor_builder()
+        builders.add_ground_shapes(ground, physics)
+        ground.build_static(name="ground")
+
+        urdf = str(builders.robot_urdf(with_visuals=False))
+        damping, force_limit = builders.base_drive(physics)
+        masses = builders.object_masses(task)
+        self.joints: list[list[list]] = []  # [copy][robot] -> 3 base joints
+        self.robots: list[list] = []
+        self.discs: list[list] = []
+        for c in range(num_copies):
+            ox, oy = self.offsets[c]
+            robots, joints = [], []
+            for i in range(n):
+                loader = self.scene.create_urdf_loader()
+                builders.configure_robot_loader(loader, physics)
+                builder = loader.load_file_as_articulation_builder(urdf)
+                builder.initial_pose = sapien.Pose(p=[ox, oy, 0.0])
+                art = builder.build(fix_root_link=True)
+                art.name = f"robot_{c}_{i}"
+                active = {j.name: j for j in art.get_active_joints()}
+                base = [active[name] for name in builders.BASE_JOINTS]
+                for j, d, f in zip(base, damping, force_limit, strict=True):
+                    j.set_drive_properties(0.0, d, force_limit=f, mode="force")
+                    j.set_friction(0.0)
+                robots.append(art)
+                joints.append(base)
+            discs = []
+            for l in range(m):
+                b = self.scene.create_actor_builder()
+                builders.add_disc_shapes(b, physics, float(masses[l]))
+                b.set_initial_pose(builders.disc_pose((ox + 3.0 * l, oy + 30.0), physics))
+                entity = b.build(name=f"object_{c}_{l}")
+                discs.append(entity.find_component_by_type(physx.PhysxRigidDynamicComponent))
+            self.robots.append(robots)
+            self.joints.append(joints)
+            self.discs.append(discs)
+
+        self._flat_robots = [a for copy in self.robots for a in copy]
+        self._flat_joints = [j for copy in self.joints for robot in copy for j in robot]
+        self._flat_discs = [d for copy in self.discs for d in copy]
+        self._disc_offsets = self.offsets[:, None, :].astype(np.float32)
+        r = physics.robot
+        self.table = command_table(r.max_linear_velocity, r.max_angular_velocity)
+        out = out or {}
+        self.robot_pose = out.get("robot_pose", np.zeros((num_copies, n, 3), np.float32))
+        self.robot_vel = out.get("robot_vel", np.zeros((num_copies, n, 3), np.float32))
+        self.object_pos = out.get("object_pos", np.zeros((num_copies, m, 2), np.float32))
+        self.object_vel = out.get("object_vel", np.zeros((num_copies, m, 2), np.float32))
+        self.read_state()
+
+    # ---------------------------------------------------------------- placing
+    def set_layout(self, copy: int, layout: Layout) -> None:
+        """Place copy ``copy``'s robots and discs at rest (its own frame), drive targets zero."""
+        ox, oy = self.offsets[copy]
+        for art, joints, pose in zip(self.robots[copy], self.joints[copy], layout.robot_pose, strict=True):
+            art.set_qpos(np.asarray(pose, np.float32))
+            art.set_qvel(np.zeros(3, np.float32))
+            for j in joints:
+                j.set_drive_velocity_target(0.0)
+        z = self.physics.disc.height / 2
+        for disc, xy in zip(self.discs[copy], layout.object_xy, strict=True):
+            disc.entity.set_pose(sapien.Pose(p=[np.float32(xy[0]) + ox, np.float32(xy[1]) + oy, z]))
+            disc.set_linear_velocity(np.zeros(3))
+            disc.set_angular_velocity(np.zeros(3))
+        self._read_copy(copy)
+
+    # ---------------------------------------------------------------- stepping
+    def apply_commands(self, commands: np.ndarray) -> None:
+        """Set every robot's base velocity targets from command indices. ``commands`` Shape: (num_copies, N).
+
+        The arithmetic is ManiSkill's ``PDBaseForwardVelController.set_action`` in float32 torch: the forward
+        velocity rotated by the current yaw into world-frame x/y targets (``cos * v + (-sin) * 0`` there, the
+        same float32 numbers), and the yaw rate as is.
+        """
+        vel = self.table[torch.as_tensor(commands, dtype=torch.long)]  # (C, N, 2)
+        ori = torch.from_numpy(self.robot_pose[..., 2].copy())
+        v = vel[..., 0]
+        targets = torch.stack([torch.cos(ori) * v, torch.sin(ori) * v, vel[..., 1]], -1).reshape(-1).tolist()
+        for joint, target in zip(self._flat_joints, targets, strict=True):
+            joint.set_drive_velocity_target(target)
+
+    def step(self, commands: np.ndarray) -> None:
+        """One control step: apply ``commands`` then ``physics.sim_substeps`` PhysX steps, then read the state."""
+        self.apply_commands(commands)
+        for _ in range(self.physics.sim_substeps):
+            self.scene.step()
+        self.read_state()
+
+    def bare_steps(self, commands: np.ndarray) -> float:
+        """The physical limit of this scene: a minimal loop of ``len(commands)`` control steps; returns seconds.
+
+        Per step it does only what any simulation of the task must: turn each robot's command into drive
+        targets (numpy, from the yaw it read), set them, run the PhysX substeps, read robot joint positions and
+        disc poses. No velocities, no state arrays, no completion. ``commands`` Shape: (steps, num_copies, N).
+        It moves the robots: reset the copies afterwards.
+        """
+        table = self.table.numpy()
+        vw = table[np.asarray(commands).reshape(len(commands), -1)]  # (steps, robots, 2)
+        joints, arts, discs, px = self._flat_joints, self._flat_robots, self._flat_discs, self.scene
+        substeps = self.physics.sim_substeps
+        yaw = np.array([a.get_qpos()[2] for a in arts])
+        t0 = time.perf_counter()
+        for k in range(len(vw)):
+            v, w = vw[k, :, 0], vw[k, :, 1]
+            for j, t in zip(joints, np.stack([np.cos(yaw) * v, np.sin(yaw) * v, w], -1).reshape(-1).tolist(),
+                            strict=True):
+                j.set_drive_velocity_target(t)
+            for _ in range(substeps):
+                px.step()
+            yaw = np.array([a.get_qpos()[2] for a in arts])
+            [d.entity_pose for d in discs]
+        return time.perf_counter() - t0
+
+    def _read_copy(self, c: int) -> None:
+        ox, oy = self.offsets[c]
+        for i, art in enumerate(self.robots[c]):
+            self.robot_pose[c, i] = art.get_qpos()
+            self.robot_vel[c, i] = art.get_qvel()
+        for l, disc in enumerate(self.discs[c]):
+            p = disc.entity_pose.p
+            self.object_pos[c, l] = (p[0] - ox, p[1] - oy)
+            self.object_vel[c, l] = disc.get_linear_velocity()[:2]
+
+    def read_state(self) -> None:
+        """Refresh the state arrays of every copy (one list comprehension per quantity: the per-call cost of
+        SAPIEN's Python API dominates here)."""
+        shape_r, shape_o = self.robot_pose.shape, self.object_pos.shape
+        self.robot_pose[:] = np.array([a.get_qpos() for a in self._flat_robots], np.float32).reshape(shape_r)
+        self.robot_vel[:] = np.array([a.get_qvel() for a in self._flat_robots], np.float32).reshape(shape_r)
+        p = np.array([d.entity_pose.p for d in self._flat_discs], np.float32).reshape(shape_o[0], shape_o[1], 3)
+        self.object_pos[:] = p[..., :2] - self._disc_offsets
+        v = np.array([d.get_linear_velocity() for d in self._flat_discs], np.float32)
+        self.object_vel[:] = v.reshape(shape_o[0], shape_o[1], 3)[..., :2]
