@@ -10,6 +10,8 @@ defaults:
 episodes: 20                # evaluation episodes; episode e is reset with seed + e
 seed: 0                     # seed of the first episode
 out: null                   # optional extra path for the JSON summary (also written to <run dir>/eval.json)
+num_envs: 16                # episodes simulated in parallel; the numbers do not depend on it
+num_workers: 0              # simulation processes; 0 = one per core
 
 hydra:
   run:

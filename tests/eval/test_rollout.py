@@ -8,13 +8,16 @@ from tihdp.config import RandomPolicyConfig, ScriptedPolicyConfig, load_task
 from tihdp.control.scripted import RandomCommands, ScriptedPusher
 from tihdp.eval.metrics import summarize
 from tihdp.eval.rollout import run_episodes
-from tihdp.sim.task import TransportEnv
+from tihdp.sim.vec.env import TransportVecEnv
+
+
+def make_env(task, physics, num_envs, num_workers=0):
+    return TransportVecEnv(task, physics, num_envs=num_envs, num_workers=num_workers, autoreset=False, isolate=True)
 
 
 @pytest.fixture(scope="module")
 def paper_env(physics):
-    env = TransportEnv(task=load_task("paper_2L1M1H_3R", episode_length=250), physics=physics,
-                       render_backend="none")
+    env = make_env(load_task("paper_2L1M1H_3R", episode_length=250), physics, num_envs=3)
     yield env
     env.close()
 
@@ -29,12 +32,23 @@ def test_scripted_beats_random_and_heavy_stays(paper_env, physics):
 
 
 def test_random_policy_is_seeded(tiny_task, physics):
-    env = TransportEnv(task=load_task("tiny", episode_length=30), physics=physics, render_backend="none")
-    a = run_episodes(env, RandomCommands(0), episodes=2, seed=11)
-    b = run_episodes(env, RandomCommands(99), episodes=2, seed=11)  # reseeded per episode from the episode seed
+    env = make_env(load_task("tiny", episode_length=30), physics, num_envs=2)
+    a = run_episodes(env, RandomCommands(0), episodes=3, seed=11)
+    b = run_episodes(env, RandomCommands(99), episodes=3, seed=11)  # reseeded per episode from the episode seed
     env.close()
     assert a["per_episode"] == b["per_episode"]
     assert RandomPolicyConfig().name == "random"
+
+
+def test_numbers_do_not_depend_on_parallelism(physics):
+    task = load_task("paper_2L1M1H_3R", episode_length=120)
+    results = []
+    for num_envs, workers in ((1, 0), (3, 2)):
+        env = make_env(task, physics, num_envs, workers)
+        results.append(run_episodes(env, ScriptedPusher(ScriptedPolicyConfig(), physics), episodes=3, seed=5))
+        env.close()
+    assert results[0]["per_episode"] == results[1]["per_episode"]
+    assert [e["seed"] for e in results[0]["per_episode"]] == [5, 6, 7]
 
 
 def test_summary_means():

@@ -36,3 +36,27 @@ def test_same_seed_same_commands_same_trajectory(physics, seed):
     assert pushed > 0.3, "the trajectory must include pushing contacts"
     reference.close()
     fast.close()
+
+
+def test_isolated_copies_match_the_maniskill_task_whatever_the_batch(physics):
+    task = load_task("paper_2L1M1H_3R")
+    seeds = [3, 11, 12]
+    batch = TransportVecEnv(task, physics, num_envs=3, num_workers=2, autoreset=False, isolate=True)
+    state = batch.reset([0, 1, 2], seeds)
+    pusher = ScriptedPusher(ScriptedPolicyConfig(), physics)
+    references = []
+    for s in seeds:
+        env = TransportEnv(task=task, physics=physics, render_backend="none")
+        env.reset(seed=s)
+        references.append(env)
+    for _ in range(STEPS):
+        commands = pusher.act(state)
+        state = batch.step(commands).state
+        for c, env in enumerate(references):
+            env.step(commands[c : c + 1])
+    for c, env in enumerate(references):
+        ref = env.transport_state()
+        torch.testing.assert_close(state.object_pos[c : c + 1], ref.object_pos, rtol=0, atol=1e-5)
+        torch.testing.assert_close(state.robot_pose[c : c + 1], ref.robot_pose, rtol=0, atol=1e-5)
+        env.close()
+    batch.close()

@@ -65,3 +65,27 @@ def write_json(path: str | os.PathLike, data: dict) -> Path:
     tmp.write_text(json.dumps(data, indent=2) + "\n")
     os.replace(tmp, path)
     return path
+
+
+class ProgressLine:
+    """A steady status line on stderr, ``episodes 12/20  3.1/s  ETA 3 s``, rewritten in place on a terminal and
+    printed every ~10 % of the way otherwise (logs, CI)."""
+
+    def __init__(self, what: str, stream=None):
+        import time
+
+        self.what, self.stream, self._time = what, stream or sys.stderr, time.perf_counter
+        self.t0 = self._time()
+        self._last_printed = -1.0
+
+    def __call__(self, done: int, total: int) -> None:
+        elapsed = self._time() - self.t0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        line = f"{self.what} {done}/{total}  {rate:.2f}/s  ETA {eta:.0f} s"
+        if self.stream.isatty():
+            self.stream.write("\r" + line + ("\n" if done >= total else ""))
+        elif done >= total or done / total >= self._last_printed + 0.1:
+            self._last_printed = done / total
+            self.stream.write(line + "\n")
+        self.stream.flush()

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -14,8 +15,8 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from tihdp.cli.common import one_line_errors, write_json
-from tihdp.config.schema import PhysicsConfig, RandomPolicyConfig, ScriptedPolicyConfig, TaskConfig
+from tihdp.cli.common import ProgressLine, one_line_errors, write_json
+from tihdp.config.schema import EvalConfig, PhysicsConfig, RandomPolicyConfig, ScriptedPolicyConfig, TaskConfig
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
@@ -43,14 +44,12 @@ def parse(cfg: DictConfig):
         raise ConfigError("policy.name", f"must be one of {', '.join(POLICIES)} (got {name!r})")
     policy = to_typed(policy_node, POLICIES[name], "policy")
     top = {k: v for k, v in cfg.items() if k not in ("task", "physics", "policy")}
-    unknown = set(top) - {"episodes", "seed", "out"}
+    allowed = ("episodes", "seed", "out", "num_envs", "num_workers")
+    unknown = set(top) - set(allowed)
     if unknown:
-        raise ConfigError(sorted(unknown)[0], "unknown key; allowed: task, physics, policy, episodes, seed, out")
-    from tihdp.config.schema import EvalConfig
-
-    run = EvalConfig(task=task, physics=physics, policy=policy, episodes=top.get("episodes", 20),
-                     seed=top.get("seed", 0), out=top.get("out"))
-    for field in ("episodes", "seed"):
+        raise ConfigError(sorted(unknown)[0], f"unknown key; allowed: task, physics, policy, {', '.join(allowed)}")
+    run = EvalConfig(task=task, physics=physics, policy=policy, **top)
+    for field in ("episodes", "seed", "num_envs", "num_workers"):
         if not isinstance(getattr(run, field), int) or isinstance(getattr(run, field), bool):
             raise ConfigError(field, f"must be an integer (got {getattr(run, field)!r})")
     check_rules(run, "")
@@ -62,13 +61,17 @@ def parse(cfg: DictConfig):
 def _main(cfg: DictConfig) -> dict:
     run = parse(cfg)
     from tihdp.eval.rollout import run_episodes
-    from tihdp.sim.task import TransportEnv
+    from tihdp.sim.vec.env import TransportVecEnv
 
-    env = TransportEnv(task=run.task, physics=run.physics, render_backend="none", sim_backend="physx_cpu")
+    num_envs = min(run.num_envs, run.episodes)
+    env = TransportVecEnv(run.task, run.physics, num_envs=num_envs, num_workers=min(run.num_workers or
+                          (os.cpu_count() or 1), num_envs), autoreset=False, isolate=True)
     controller = make_controller(run.policy, run.physics, run.seed)
     t0 = time.perf_counter()
-    result = run_episodes(env, controller, run.episodes, run.seed)
-    env.close()
+    try:
+        result = run_episodes(env, controller, run.episodes, run.seed, progress=ProgressLine("episodes"))
+    finally:
+        env.close()
     summary = dict(task=run.task.name, policy=run.policy.name, episodes=run.episodes, seed=run.seed,
                    tcr_mean=result["tcr_mean"], ftcr_mean=result["ftcr_mean"], tcr_std=result["tcr_std"],
                    ftcr_std=result["ftcr_std"], wall_time_s=time.perf_counter() - t0,

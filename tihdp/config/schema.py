@@ -175,3 +175,5 @@ class EvalConfig:
     episodes: int = _f(20, "number of evaluation episodes", ge=1)
     seed: int = _f(0, "seed of the first episode; episode e uses seed + e", ge=0)
     out: Any = _f(None, "optional extra path for the JSON summary")
+    num_envs: int = _f(16, "episodes run in parallel (results do not depend on it)", ge=1)
+    num_workers: int = _f(0, "simulation processes; 0 = one per core", ge=0)

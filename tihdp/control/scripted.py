@@ -40,7 +40,7 @@ class ScriptedPusher:
         self.cfg = cfg
         self.disc_radius = physics.disc.radius
 
-    def reset(self, env_ids: torch.Tensor | None = None, seed: int | None = None) -> None:
+    def reset(self, env_ids=None, seeds=None) -> None:
         """The pusher keeps no state between steps."""
 
     def act(self, state: TransportState) -> torch.Tensor:
@@ -80,17 +80,28 @@ class ScriptedPusher:
 
 
 class RandomCommands:
-    """Uniformly random commands among the 9, from a generator seeded at each :meth:`reset` call."""
+    """Uniformly random commands among the 9; each env draws from a generator seeded with its episode's seed,
+    so an episode's commands follow from its seed alone, whatever else runs beside it."""
 
     def __init__(self, seed: int = 0):
-        self.generator = torch.Generator().manual_seed(seed)
+        self.seed = seed
+        self.generators: list[torch.Generator] = []
 
-    def reset(self, env_ids: torch.Tensor | None = None, seed: int | None = None) -> None:
-        """Reseed (when ``seed`` is given) so that an episode's commands follow from its seed."""
-        if seed is not None:
-            self.generator.manual_seed(seed)
+    def reset(self, env_ids=None, seeds=None) -> None:
+        """Reseed the given envs (``seeds[k]`` for ``env_ids[k]``)."""
+        if env_ids is None:
+            return
+        ids = [int(i) for i in torch.as_tensor(env_ids).flatten()]
+        seeds = [self.seed + i for i in ids] if seeds is None else list(seeds)
+        while len(self.generators) <= max(ids):
+            self.generators.append(torch.Generator().manual_seed(self.seed + len(self.generators)))
+        for i, s in zip(ids, seeds, strict=True):
+            self.generators[i].manual_seed(int(s))
 
     def act(self, state: TransportState) -> torch.Tensor:
         """Commands of every robot. Shape: (num_envs, num_robots), long."""
-        shape = state.robot_pose.shape[:2]
-        return torch.randint(0, NUM_COMMANDS, shape, generator=self.generator)
+        num_envs, num_robots = state.robot_pose.shape[:2]
+        if len(self.generators) < num_envs:
+            self.reset(torch.arange(len(self.generators), num_envs))
+        return torch.stack([torch.randint(0, NUM_COMMANDS, (num_robots,), generator=self.generators[e])
+                            for e in range(num_envs)])

@@ -1,4 +1,10 @@
-"""Roll a controller out for seeded episodes and collect the evaluation summary."""
+"""Roll a controller out for seeded episodes and collect the evaluation summary.
+
+Episodes run in parallel on a :class:`~tihdp.sim.vec.env.TransportVecEnv` with isolated copies (one SAPIEN
+scene each) and explicit episode seeds: episode e is laid out from ``seed + e`` exactly as
+``TIHDP-Transport-v1`` lays ``reset(seed=seed + e)``, and its trajectory depends on nothing else, so the numbers
+are the same whatever the number of parallel envs or workers.
+"""
 
 from __future__ import annotations
 
@@ -6,37 +12,72 @@ from typing import Protocol
 
 import torch
 
+from tihdp.control.commands import STOP
 from tihdp.eval.metrics import episode_record, summarize
 from tihdp.sim.state import TransportState
 
 
 class Controller(Protocol):
-    """Anything that maps the task state to command indices (scripted, random, later a trained hierarchy)."""
+    """Anything that maps the task state to command indices (scripted, random, a trained hierarchy)."""
 
-    def reset(self, env_ids: torch.Tensor | None = None, seed: int | None = None) -> None: ...
+    def reset(self, env_ids=None, seeds=None) -> None:
+        """Forget the given envs' memory (LSTM state, priorities); ``seeds`` are their new episodes' seeds."""
 
-    def act(self, state: TransportState) -> torch.Tensor: ...
+    def act(self, state: TransportState) -> torch.Tensor:
+        """Commands. Shape: (num_envs, num_robots), long."""
 
 
-def run_episodes(env, controller: Controller, episodes: int, seed: int) -> dict:
-    """Run ``episodes`` episodes on a single-env :class:`~tihdp.sim.task.TransportEnv`; episode e uses ``seed + e``.
+def _rows(state: TransportState, rows: list[int]) -> TransportState:
+    return TransportState(**{k: v[rows] for k, v in vars(state).items()})
+
+
+def run_episodes(env, controller: Controller, episodes: int, seed: int, progress=None) -> dict:
+    """Run ``episodes`` episodes; episode e is reset with seed ``seed + e``.
+
+    Args:
+        env: A ``TransportVecEnv`` built with ``autoreset=False`` (and ``isolate=True`` for batch-independent
+            numbers). Its copies take episodes in turn.
+        controller: See :class:`Controller`.
+        progress: Optional callable ``progress(done_episodes, total)``.
 
     Returns:
         ``{"tcr_mean", "tcr_std", "ftcr_mean", "ftcr_std", "per_episode": [...]}``; each per-episode entry holds
         its seed, TCR, FTCR, step count and per-object class, displacement and final goal distance.
     """
-    records = []
-    for e in range(episodes):
-        episode_seed = seed + e
-        env.reset(seed=episode_seed)
-        controller.reset(seed=episode_seed)
-        start = env.transport_state()
-        steps = 0
-        while True:
-            _, _, terminated, truncated, _ = env.step(controller.act(env.transport_state()))
-            steps += 1
-            if bool(terminated[0]) or bool(truncated[0]):
-                break
-        record = episode_record(start, env.transport_state(), env=0, steps=steps)
-        records.append(dict(episode=e, seed=episode_seed, **record))
-    return dict(**summarize(records), per_episode=records)
+    num = min(env.num_envs, episodes)
+    episode_of = list(range(num)) + [-1] * (env.num_envs - num)  # which episode each copy runs, -1: idle
+    next_episode = num
+    state = env.reset(list(range(num)), [seed + e for e in range(num)])
+    controller.reset(torch.arange(num), [seed + e for e in range(num)])
+    start = {e: _rows(state, [e]) for e in range(num)}
+    records: dict[int, dict] = {}
+    while len(records) < episodes:
+        commands = controller.act(state)
+        idle = torch.tensor([e < 0 for e in episode_of])
+        commands[idle] = STOP
+        out = env.step(commands)
+        state = out.state
+        for c in torch.nonzero(out.done & ~idle).flatten().tolist():
+            e = episode_of[c]
+            record = episode_record(start[c], _rows(out.state, [c]), env=0, steps=int(out.episode_step[c]))
+            records[e] = dict(episode=e, seed=seed + e, **record)
+            if progress is not None:
+                progress(len(records), episodes)
+            if next_episode < episodes:
+                episode_of[c] = next_episode
+                fresh = env.reset([c], [seed + next_episode])
+                controller.reset(torch.tensor([c]), [seed + next_episode])
+                state = TransportState(**{k: _replace_row(getattr(state, k), getattr(fresh, k), c)
+                                          for k in vars(state)})
+                start[c] = _rows(state, [c])
+                next_episode += 1
+            else:
+                episode_of[c] = -1
+    ordered = [records[e] for e in range(episodes)]
+    return dict(**summarize(ordered), per_episode=ordered)
+
+
+def _replace_row(current: torch.Tensor, fresh: torch.Tensor, row: int) -> torch.Tensor:
+    out = current.clone()
+    out[row] = fresh[row]
+    return out

@@ -34,7 +34,12 @@ def copy_offsets(num_copies: int, spacing: float = SPACING) -> np.ndarray:
 
 
 class BatchScene:
-    """``num_copies`` copies of one scenario in one SAPIEN scene, stepped together.
+    """``num_copies`` copies of one scenario, side by side in one SAPIEN scene, stepped together.
+
+    With ``isolate=True`` every copy gets a SAPIEN scene of its own instead, at the origin. That costs a PhysX
+    call per copy and substep, but a copy's trajectory then depends on nothing but its own seed and commands:
+    PhysX's solver couples far-apart copies of one scene numerically (docs/performance.md), so only isolated
+    copies reproduce the ManiSkill task bit for bit whatever the batch. Evaluation uses it; training does not.
 
     State is read into preallocated float32 arrays in each copy's own frame (the frame of the ManiSkill task):
     ``robot_pose`` / ``robot_vel`` Shape: (num_copies, N, 3), ``object_pos`` / ``object_vel``
@@ -43,55 +48,26 @@ class BatchScene:
     """
 
     def __init__(self, task: TaskConfig, physics: PhysicsConfig, num_copies: int, spacing: float = SPACING,
-                 out: dict[str, np.ndarray] | None = None):
+                 out: dict[str, np.ndarray] | None = None, isolate: bool = False):
         self.task, self.physics, self.num_copies = task, physics, num_copies
         n, m = task.num_robots, task.num_objects
         builders.apply_physx_settings(physics)
-        self.scene = sapien.Scene([physx.PhysxCpuSystem()])
-        self.scene.timestep = 1.0 / physics.sim_freq
-        self.offsets = copy_offsets(num_copies, spacing)
+        self.scenes = [self._new_scene() for _ in range(num_copies if isolate else 1)]
+        self.offsets = np.zeros((num_copies, 2)) if isolate else copy_offsets(num_copies, spacing)
 
-        ground = self.scene.create_actor_builder()
-        builders.add_ground_shapes(ground, physics)
-        ground.build_static(name="ground")
-
-        urdf = str(builders.robot_urdf(with_visuals=False))
-        damping, force_limit = builders.base_drive(physics)
-        masses = builders.object_masses(task)
+        self.isolate = isolate
+        self._urdf = str(builders.robot_urdf(with_visuals=False))
+        self._masses = builders.object_masses(task)
         self.joints: list[list[list]] = []  # [copy][robot] -> 3 base joints
         self.robots: list[list] = []
         self.discs: list[list] = []
         for c in range(num_copies):
-            ox, oy = self.offsets[c]
-            robots, joints = [], []
-            for i in range(n):
-                loader = self.scene.create_urdf_loader()
-                builders.configure_robot_loader(loader, physics)
-                builder = loader.load_file_as_articulation_builder(urdf)
-                builder.initial_pose = sapien.Pose(p=[ox, oy, 0.0])
-                art = builder.build(fix_root_link=True)
-                art.name = f"robot_{c}_{i}"
-                active = {j.name: j for j in art.get_active_joints()}
-                base = [active[name] for name in builders.BASE_JOINTS]
-                for j, d, f in zip(base, damping, force_limit, strict=True):
-                    j.set_drive_properties(0.0, d, force_limit=f, mode="force")
-                    j.set_friction(0.0)
-                robots.append(art)
-                joints.append(base)
-            discs = []
-            for l in range(m):
-                b = self.scene.create_actor_builder()
-                builders.add_disc_shapes(b, physics, float(masses[l]))
-                b.set_initial_pose(builders.disc_pose((ox + 3.0 * l, oy + 30.0), physics))
-                entity = b.build(name=f"object_{c}_{l}")
-                discs.append(entity.find_component_by_type(physx.PhysxRigidDynamicComponent))
+            robots, joints, discs = self._build_copy(c, self.scenes[c if isolate else 0])
             self.robots.append(robots)
             self.joints.append(joints)
             self.discs.append(discs)
-
-        self._flat_robots = [a for copy in self.robots for a in copy]
-        self._flat_joints = [j for copy in self.joints for robot in copy for j in robot]
-        self._flat_discs = [d for copy in self.discs for d in copy]
+        self._flatten()
+        self._fresh = [True] * num_copies
         self._disc_offsets = self.offsets[:, None, :].astype(np.float32)
         r = physics.robot
         self.table = command_table(r.max_linear_velocity, r.max_angular_velocity)
@@ -102,9 +78,60 @@ class BatchScene:
         self.object_vel = out.get("object_vel", np.zeros((num_copies, m, 2), np.float32))
         self.read_state()
 
+    def _build_copy(self, c: int, scene: sapien.Scene):
+        """Robots (URDF, drives) and discs of copy ``c`` in ``scene``; returns (robots, joints, discs)."""
+        ox, oy = self.offsets[c]
+        damping, force_limit = builders.base_drive(self.physics)
+        robots, joints, discs = [], [], []
+        for i in range(self.task.num_robots):
+            loader = scene.create_urdf_loader()
+            builders.configure_robot_loader(loader, self.physics)
+            builder = loader.load_file_as_articulation_builder(self._urdf)
+            builder.initial_pose = sapien.Pose(p=[ox, oy, 0.0])
+            art = builder.build(fix_root_link=True)
+            art.name = f"robot_{c}_{i}"
+            active = {j.name: j for j in art.get_active_joints()}
+            base = [active[name] for name in builders.BASE_JOINTS]
+            for j, d, f in zip(base, damping, force_limit, strict=True):
+                j.set_drive_properties(0.0, d, force_limit=f, mode="force")
+                j.set_friction(0.0)
+            robots.append(art)
+            joints.append(base)
+        for l in range(self.task.num_objects):
+            b = scene.create_actor_builder()
+            builders.add_disc_shapes(b, self.physics, float(self._masses[l]))
+            b.set_initial_pose(builders.disc_pose((ox + 3.0 * l, oy + 30.0), self.physics))
+            entity = b.build(name=f"object_{c}_{l}")
+            discs.append(entity.find_component_by_type(physx.PhysxRigidDynamicComponent))
+        return robots, joints, discs
+
+    def _flatten(self) -> None:
+        self._flat_robots = [a for copy in self.robots for a in copy]
+        self._flat_joints = [j for copy in self.joints for robot in copy for j in robot]
+        self._flat_discs = [d for copy in self.discs for d in copy]
+
+    def _rebuild(self, c: int) -> None:
+        """Give isolated copy ``c`` a brand-new scene: PhysX keeps history (contact caches, pair order) across
+        episodes in a scene, so only a fresh one makes an episode depend on its seed and commands alone."""
+        self.scenes[c] = self._new_scene()
+        self.robots[c], self.joints[c], self.discs[c] = self._build_copy(c, self.scenes[c])
+        self._flatten()
+
+    def _new_scene(self) -> sapien.Scene:
+        scene = sapien.Scene([physx.PhysxCpuSystem()])
+        scene.timestep = 1.0 / self.physics.sim_freq
+        ground = scene.create_actor_builder()
+        builders.add_ground_shapes(ground, self.physics)
+        ground.build_static(name="ground")
+        return scene
+
     # ---------------------------------------------------------------- placing
     def set_layout(self, copy: int, layout: Layout) -> None:
-        """Place copy ``copy``'s robots and discs at rest (its own frame), drive targets zero."""
+        """Place copy ``copy``'s robots and discs at rest (its own frame), drive targets zero. An isolated copy
+        that has been stepped since it was built gets a fresh scene first."""
+        if self.isolate and not self._fresh[copy]:
+            self._rebuild(copy)
+        self._fresh[copy] = True
         ox, oy = self.offsets[copy]
         for art, joints, pose in zip(self.robots[copy], self.joints[copy], layout.robot_pose, strict=True):
             art.set_qpos(np.asarray(pose, np.float32))
@@ -137,7 +164,9 @@ class BatchScene:
         """One control step: apply ``commands`` then ``physics.sim_substeps`` PhysX steps, then read the state."""
         self.apply_commands(commands)
         for _ in range(self.physics.sim_substeps):
-            self.scene.step()
+            for scene in self.scenes:
+                scene.step()
+        self._fresh = [False] * self.num_copies
         self.read_state()
 
     def bare_steps(self, commands: np.ndarray) -> float:
@@ -150,7 +179,7 @@ class BatchScene:
         """
         table = self.table.numpy()
         vw = table[np.asarray(commands).reshape(len(commands), -1)]  # (steps, robots, 2)
-        joints, arts, discs, px = self._flat_joints, self._flat_robots, self._flat_discs, self.scene
+        joints, arts, discs, scenes = self._flat_joints, self._flat_robots, self._flat_discs, self.scenes
         substeps = self.physics.sim_substeps
         yaw = np.array([a.get_qpos()[2] for a in arts])
         t0 = time.perf_counter()
@@ -160,9 +189,11 @@ class BatchScene:
                             strict=True):
                 j.set_drive_velocity_target(t)
             for _ in range(substeps):
-                px.step()
+                for scene in scenes:
+                    scene.step()
             yaw = np.array([a.get_qpos()[2] for a in arts])
             [d.entity_pose for d in discs]
+        self._fresh = [False] * self.num_copies
         return time.perf_counter() - t0
 
     def _read_copy(self, c: int) -> None:

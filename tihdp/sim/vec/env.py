@@ -62,17 +62,19 @@ class TransportVecEnv:
         seed: Copy e draws its episodes from ``RandomState(seed + e)``.
         autoreset: Re-lay finished copies inside :meth:`step` (training); off for evaluation, which calls
             :meth:`reset` with explicit episode seeds.
+        isolate: One SAPIEN scene per copy (:class:`BatchScene`): slower, but each copy's trajectory depends only
+            on its seed and commands, not on E or the number of workers (evaluation).
     """
 
     def __init__(self, task: TaskConfig, physics: PhysicsConfig, num_envs: int, num_workers: int | None = None,
-                 seed: int = 0, autoreset: bool = True):
+                 seed: int = 0, autoreset: bool = True, isolate: bool = False):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1 (got {num_envs})")
         if num_workers is None:
             num_workers = min(os.cpu_count() or 1, num_envs)
         if not 0 <= num_workers <= num_envs:
             raise ValueError(f"num_workers must be between 0 and num_envs ({num_envs}) (got {num_workers})")
-        self.task, self.physics = task, physics
+        self.task, self.physics, self.autoreset = task, physics, autoreset
         self.num_envs, self.num_robots, self.num_objects = num_envs, task.num_robots, task.num_objects
         self.buf = SharedBuffers(num_envs, self.num_robots, self.num_objects)
         self.object_class = torch.as_tensor(builders.object_classes(task)).expand(num_envs, -1).contiguous()
@@ -86,11 +88,11 @@ class TransportVecEnv:
             for start, stop in zip(bounds[1:-1], bounds[2:], strict=True):
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(target=worker_main, daemon=True,
-                                   args=(child, task, physics, start, stop, self.buf, seed, autoreset))
+                                   args=(child, task, physics, start, stop, self.buf, seed, autoreset, isolate))
                 proc.start()
                 self._workers.append((proc, parent, start, stop))
         try:
-            self._local = SliceRunner(task, physics, 0, bounds[1], self.buf, seed, autoreset)
+            self._local = SliceRunner(task, physics, 0, bounds[1], self.buf, seed, autoreset, isolate)
         finally:
             self._gather()
         self.reset()
@@ -148,11 +150,13 @@ class TransportVecEnv:
         done = terminated | truncated
         next_state = self._state("")
         state = next_state
-        if done.any():
+        if self.autoreset and done.any():  # finished copies were re-laid: their final state is in final_*
             final = self._state("final_")
             state = TransportState(**{k: torch.where(_rows(done, v), getattr(final, k), v)
                                       for k, v in vars(next_state).items()})
-        episode_step = torch.where(done, self.buf.final_episode_step, self.buf.episode_step)
+        episode_step = self.buf.episode_step.clone()
+        if self.autoreset:
+            episode_step = torch.where(done, self.buf.final_episode_step, episode_step)
         return VecStep(state=state, next_state=next_state, terminated=terminated, truncated=truncated,
                        episode_step=episode_step)
 

@@ -60,7 +60,8 @@ class SliceRunner:
     copies the fixed cost of each operation is what counts.
     """
 
-    def __init__(self, task, physics, start: int, stop: int, buffers: SharedBuffers, seed: int, autoreset: bool):
+    def __init__(self, task, physics, start: int, stop: int, buffers: SharedBuffers, seed: int, autoreset: bool,
+                 isolate: bool = False):
         from tihdp.sim.vec.batch_scene import BatchScene
 
         self.task, self.physics = task, physics
@@ -69,7 +70,7 @@ class SliceRunner:
         sl = slice(start, stop)
         self.buf = buffers
         self.view = {name: getattr(buffers, name)[sl].numpy() for name in vars(buffers)}
-        self.scene = BatchScene(task, physics, stop - start, out=self.view)
+        self.scene = BatchScene(task, physics, stop - start, out=self.view, isolate=isolate)
         self.rngs = [np.random.RandomState(seed + c) for c in range(start, stop)]
         self.transportable = builders.object_classes(task) < 2
 
@@ -107,12 +108,12 @@ class SliceRunner:
         return seconds
 
 
-def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset) -> None:
+def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset, isolate) -> None:
     """Process entry: build the slice, then serve ``("step",)``, ``("reset", ids, seeds)``,
     ``("bare", steps, seed)`` and ``("close",)``; answers ``("ok", payload)`` or ``("error", traceback)``."""
     torch.set_num_threads(1)
     try:
-        runner = SliceRunner(task, physics, start, stop, buffers, seed, autoreset)
+        runner = SliceRunner(task, physics, start, stop, buffers, seed, autoreset, isolate)
         conn.send(("ready", None))
     except Exception:  # report build failures to the main process instead of dying silently
         conn.send(("error", traceback.format_exc()))
