@@ -12,6 +12,7 @@ seed: 0                     # seed of the first episode
 out: null                   # optional extra path for the JSON summary (also written to <run dir>/eval.json)
 num_envs: 16                # episodes simulated in parallel; the numbers do not depend on it
 num_workers: 0              # simulation processes; 0 = one per core
+checkpoint: null            # a trained policy (model_<it>.pt or its run dir): evaluated instead of `policy`
 
 hydra:
   run:

@@ -44,7 +44,7 @@ def parse(cfg: DictConfig):
         raise ConfigError("policy.name", f"must be one of {', '.join(POLICIES)} (got {name!r})")
     policy = to_typed(policy_node, POLICIES[name], "policy")
     top = {k: v for k, v in cfg.items() if k not in ("task", "physics", "policy")}
-    allowed = ("episodes", "seed", "out", "num_envs", "num_workers")
+    allowed = ("episodes", "seed", "out", "num_envs", "num_workers", "checkpoint")
     unknown = set(top) - set(allowed)
     if unknown:
         raise ConfigError(sorted(unknown)[0], f"unknown key; allowed: task, physics, policy, {', '.join(allowed)}")
@@ -64,15 +64,25 @@ def _main(cfg: DictConfig) -> dict:
     from tihdp.sim.vec.env import TransportVecEnv
 
     num_envs = min(run.num_envs, run.episodes)
-    env = TransportVecEnv(run.task, run.physics, num_envs=num_envs, num_workers=min(run.num_workers or
-                          (os.cpu_count() or 1), num_envs), autoreset=False, isolate=True)
-    controller = make_controller(run.policy, run.physics, run.seed)
+    if run.checkpoint:
+        from tihdp.cli.train import find_checkpoint
+        from tihdp.learn.policy import HierarchicalPolicy
+
+        path = find_checkpoint(str(run.checkpoint))
+        controller = HierarchicalPolicy.from_checkpoint(path, run.task, num_envs)
+        policy_name = f"{controller.hierarchy.method.name}:{path}"
+    else:
+        controller = make_controller(run.policy, run.physics, run.seed)
+        policy_name = run.policy.name
+    workers = min(run.num_workers or (os.cpu_count() or 1), num_envs)
+    env = TransportVecEnv(run.task, run.physics, num_envs=num_envs, num_workers=workers, autoreset=False,
+                          isolate=True)
     t0 = time.perf_counter()
     try:
         result = run_episodes(env, controller, run.episodes, run.seed, progress=ProgressLine("episodes"))
     finally:
         env.close()
-    summary = dict(task=run.task.name, policy=run.policy.name, episodes=run.episodes, seed=run.seed,
+    summary = dict(task=run.task.name, policy=policy_name, episodes=run.episodes, seed=run.seed,
                    tcr_mean=result["tcr_mean"], ftcr_mean=result["ftcr_mean"], tcr_std=result["tcr_std"],
                    ftcr_std=result["ftcr_std"], wall_time_s=time.perf_counter() - t0,
                    per_episode=result["per_episode"], config=OmegaConf.to_container(cfg, resolve=True))
@@ -80,7 +90,7 @@ def _main(cfg: DictConfig) -> dict:
     write_json(run_dir / "eval.json", summary)
     if run.out:
         write_json(run.out, summary)
-    print(f"task={run.task.name} policy={run.policy.name} episodes={run.episodes} seed={run.seed} "
+    print(f"task={run.task.name} policy={policy_name} episodes={run.episodes} seed={run.seed} "
           f"TCR={summary['tcr_mean']:.3f} FTCR={summary['ftcr_mean']:.3f} -> {run_dir / 'eval.json'}")
     return summary
 

@@ -177,3 +177,106 @@ class EvalConfig:
     out: Any = _f(None, "optional extra path for the JSON summary")
     num_envs: int = _f(16, "episodes run in parallel (results do not depend on it)", ge=1)
     num_workers: int = _f(0, "simulation processes; 0 = one per core", ge=0)
+    checkpoint: Any = _f(None, "a trained checkpoint (model_<it>.pt or its run directory); replaces policy")
+
+
+# ---------------------------------------------------------------------------------------------- learning
+METHODS = ("tihdp", "tihdp_nocom", "two_layer_local", "two_layer_global")
+ALLOCATIONS = ("priority", "local", "global")
+
+
+@dataclass
+class MethodConfig:
+    """Which hierarchy is trained (the Hydra group ``method``): TIHDP or one of the paper's baselines."""
+
+    name: str = _f("tihdp", "method name", choices=METHODS)
+    allocation: str = _f("priority", "how pi_hi's action picks l*: priority layer (eqs 2-6), local or global pick",
+                         choices=ALLOCATIONS)
+    communicate: bool = _f(True, "request/response signals of eqs 2-3 (priority allocation only)")
+    k_phi: float = _f(0.1, "k_phi of eq 4 (Table II: 0.1)", gt=0.0)
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.k_phi > 1.0:
+            return [("k_phi", "must be in (0, 1]")]
+        if self.allocation != "priority" and self.communicate:
+            return [("communicate", f"only the priority allocation communicates; set false for {self.allocation}")]
+        return []
+
+
+@dataclass
+class PPOConfig:
+    """rsl-rl PPO settings of one layer (forwarded to ``rsl_rl.algorithms.PPO``)."""
+
+    learning_rate: float = _f(3e-4, "Adam learning rate", gt=0.0)
+    schedule: str = _f("adaptive", "learning-rate schedule", choices=("adaptive", "fixed"))
+    desired_kl: float = _f(0.01, "target KL of the adaptive schedule", gt=0.0)
+    num_learning_epochs: int = _f(5, "epochs per update", ge=1)
+    num_mini_batches: int = _f(4, "mini-batches per epoch", ge=1)
+    clip_param: float = _f(0.2, "PPO clip range", gt=0.0)
+    gamma: float = _f(0.99, "discount", gt=0.0)
+    lam: float = _f(0.95, "GAE lambda", ge=0.0)
+    value_loss_coef: float = _f(1.0, "value-loss weight", ge=0.0)
+    entropy_coef: float = _f(0.01, "entropy bonus", ge=0.0)
+    max_grad_norm: float = _f(1.0, "gradient clipping", gt=0.0)
+
+
+@dataclass
+class NetworkConfig:
+    """Actor and critic networks of one layer (Table II: [256, 128, 64], pi_hi with an LSTM)."""
+
+    hidden_dims: list = field(default_factory=lambda: [256, 128, 64])
+    recurrent: bool = _f(False, "an LSTM in front of the actor's MLP")
+    rnn_hidden_dim: int = _f(128, "LSTM size", ge=1)
+    critic_hidden_dims: list = field(default_factory=lambda: [256, 128, 64])
+    activation: str = _f("elu", "activation", choices=("elu", "relu", "tanh", "selu", "lrelu"))
+    obs_normalization: bool = _f(True, "running mean/std normalisation of observations")
+
+
+@dataclass
+class LayerConfig:
+    """One policy layer: its PPO and its networks."""
+
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+
+
+def _hi_layer() -> LayerConfig:
+    return LayerConfig(network=NetworkConfig(recurrent=True))
+
+
+@dataclass
+class RewardConfig:
+    """Scales of the reward terms (eqs 7-9); each term is logged by name."""
+
+    team_progress: float = _f(10.0, "scale of eq 7 (pi_hi's team reward, sum of eq 1 over objects)", ge=0.0)
+    progress: float = _f(10.0, "scale of r_{l*} in eq 8", ge=0.0)
+    nearest: float = _f(10.0, "scale of min(0, r_nearest) in eq 8", ge=0.0)
+    approach: float = _f(0.1, "scale of e_i in eq 8 (eq 9)", ge=0.0)
+    near_distance: float = _f(0.5, "E of eq 9 (m)", gt=0.0)
+
+
+@dataclass
+class AlgoConfig:
+    """MAPPO for both layers, trained synchronously (the Hydra group ``algo``)."""
+
+    num_envs: int = _f(64, "parallel scenario copies", ge=1)
+    num_workers: int = _f(0, "simulation processes; 0 = one per core", ge=0)
+    num_steps_per_env: int = _f(64, "rollout length per update", ge=1)
+    max_iterations: int = _f(500, "PPO updates", ge=1)
+    save_interval: int = _f(50, "iterations between checkpoints", ge=1)
+    hi: LayerConfig = field(default_factory=_hi_layer)
+    lo: LayerConfig = field(default_factory=LayerConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+
+@dataclass
+class TrainConfig:
+    """``tihdp-train``: train a method on a scenario."""
+
+    task: TaskConfig = field(default_factory=TaskConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    method: MethodConfig = field(default_factory=MethodConfig)
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    seed: int = _f(0, "seed of networks, sampling and episodes", ge=0)
+    device: str = _f("cpu", "torch device of the learner (cpu, cuda, cuda:0)")
+    resume: Any = _f(None, "run directory or checkpoint file to continue from")

@@ -1,0 +1,6 @@
+# TIHDP with communication (paper Sec. IV): pi_hi outputs K priority commands c and the request/response bits
+# alpha, beta; the dynamic task-priority layer (eqs 2-6) turns them into the target l*.
+name: tihdp
+allocation: priority   # priority | local | global
+communicate: true      # request/response signals of eqs 2-3
+k_phi: 0.1             # Table II

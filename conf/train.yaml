@@ -1,0 +1,22 @@
+# tihdp-train: train a method on a scenario with MAPPO. Example:
+#   tihdp-train task=paper_2L1M1H_3R method=tihdp seed=0 algo.max_iterations=300
+defaults:
+  - base/task               # every scenario field's default (tihdp/config/schema.py)
+  - task: paper_2L1M1H_3R   # the training scenario of Table I
+  - physics: default
+  - method: tihdp           # tihdp | tihdp_nocom | two_layer_local | two_layer_global
+  - algo: mappo
+  - _self_
+
+seed: 0                     # networks, sampling and episodes
+device: cpu                 # learner device: cpu, cuda, cuda:0
+resume: null                # a run directory or checkpoint to continue from
+
+hydra:
+  run:
+    dir: runs/train/${hydra:runtime.choices.task}/${hydra:runtime.choices.method}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/train-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra:job.num}_${hydra:runtime.choices.method}_seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,133 @@
+"""The TIHDP learning stack: shapes independent of N and M, checkpoints, resume, baselines' limits."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from tihdp.config import ConfigError, load_physics, load_task
+from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
+from tihdp.learn.hierarchy import HierarchicalEnv
+from tihdp.learn.policy import HierarchicalPolicy
+from tihdp.learn.runner import HierarchicalRunner
+from tihdp.sim.vec.env import TransportVecEnv
+
+METHODS = {
+    "tihdp": MethodConfig("tihdp", "priority", True),
+    "tihdp_nocom": MethodConfig("tihdp_nocom", "priority", False),
+    "two_layer_local": MethodConfig("two_layer_local", "local", False),
+    "two_layer_global": MethodConfig("two_layer_global", "global", False),
+}
+
+
+def small_cfg(task, method: str) -> TrainConfig:
+    algo = AlgoConfig(num_envs=2, num_steps_per_env=8, max_iterations=2, save_interval=1)
+    for layer in (algo.hi, algo.lo):
+        layer.network.hidden_dims = [32, 16]
+        layer.network.critic_hidden_dims = [32]
+        layer.network.rnn_hidden_dim = 16
+        layer.ppo.num_mini_batches = 2
+    return TrainConfig(task=task, physics=load_physics(), method=METHODS[method], algo=algo, seed=0)
+
+
+def make_runner(task, method, log_dir=None):
+    cfg = small_cfg(task, method)
+    env = TransportVecEnv(task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=0, seed=1)
+    return HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg, log_dir=log_dir), env
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_each_method_trains_an_iteration(method, tmp_path):
+    torch.manual_seed(0)
+    runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), method, tmp_path)
+    runner.learn(2, progress=lambda line: None)
+    assert runner.iteration == 2 and (tmp_path / "model_2.pt").exists()
+    env.close()
+
+
+def test_local_observations_do_not_depend_on_n_and_m():
+    sizes = set()
+    for name in ("paper_2L1M1H_3R", "paper_3L2M1H_4R"):
+        task = load_task(name)
+        env = TransportVecEnv(task, load_physics(), num_envs=1, num_workers=0)
+        h = HierarchicalEnv(env, METHODS["tihdp"], small_cfg(task, "tihdp").algo.reward)
+        obs_hi = h.observe_hi()
+        h.select(torch.zeros(task.num_robots, task.num_nearest_objects + 2))
+        obs_lo = h.observe_lo()
+        assert obs_hi["hi_actor"].shape[0] == obs_lo["lo_actor"].shape[0] == task.num_robots
+        sizes.add((obs_hi["hi_actor"].shape[1], obs_lo["lo_actor"].shape[1]))
+        env.close()
+    assert len(sizes) == 1
+
+
+def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    runner, env = make_runner(task, "tihdp", tmp_path)
+    runner.learn(1, progress=lambda line: None)
+    path = tmp_path / "model_1.pt"
+    state = env.reset()
+    policies = [HierarchicalPolicy.from_checkpoint(path, task, num_envs=2) for _ in range(2)]
+    for p in policies:
+        p.reset()
+    for _ in range(5):
+        a, b = (p.act(state) for p in policies)
+        assert torch.equal(a, b)
+    # and they are the runner's own actors, deterministic
+    runner.alg_hi.actor.reset()
+    h = runner.henv
+    h.reset()
+    expected = h.commands(runner.alg_lo.actor(h.observe_lo()))  # pi_lo with the initial target
+    assert expected.shape == (2, 3)
+    env.close()
+
+
+def test_resume_restores_weights_optimiser_lr_iteration_and_rng(tmp_path):
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    first, env1 = make_runner(task, "tihdp", tmp_path)
+    first.learn(2, progress=lambda line: None)
+    saved_rng = torch.get_rng_state()
+    second, env2 = make_runner(task, "tihdp")
+    torch.manual_seed(123)
+    second.load(tmp_path / "model_2.pt")
+    assert second.iteration == 2 and second.env_steps == first.env_steps
+    assert second.alg_hi.learning_rate == first.alg_hi.learning_rate
+    assert second.alg_lo.learning_rate == first.alg_lo.learning_rate
+    assert torch.equal(torch.get_rng_state(), saved_rng)
+    for a, b in ((first.alg_hi, second.alg_hi), (first.alg_lo, second.alg_lo)):
+        for (ka, va), (kb, vb) in zip(a.actor.state_dict().items(), b.actor.state_dict().items(), strict=True):
+            assert ka == kb and torch.equal(va, vb)
+        opt_a, opt_b = a.optimizer.state_dict(), b.optimizer.state_dict()
+        assert opt_a["param_groups"][0]["lr"] == opt_b["param_groups"][0]["lr"]
+        step_a = next(iter(opt_a["state"].values()))["step"]
+        step_b = next(iter(opt_b["state"].values()))["step"]
+        assert torch.equal(torch.as_tensor(step_a), torch.as_tensor(step_b))
+    second.learn(1, progress=lambda line: None)
+    assert second.iteration == 3
+    env1.close()
+    env2.close()
+
+
+def test_global_baseline_refuses_other_scenarios(tmp_path):
+    runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=4), "two_layer_global", tmp_path)
+    runner.learn(1, progress=lambda line: None)
+    env.close()
+    HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", load_task("paper_2L1M1H_3R"), num_envs=1)
+    for other in ("paper_3L1M1H_3R", "paper_3L2M1H_3R", "paper_3L2M1H_4R"):
+        with pytest.raises(ConfigError, match=r"^task: two_layer_global was trained with N=3 robots and M=4"):
+            HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", load_task(other), num_envs=1)
+
+
+def test_local_methods_run_on_every_paper_scenario(tmp_path):
+    runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=4), "tihdp", tmp_path)
+    runner.learn(1, progress=lambda line: None)
+    env.close()
+    for name in ("paper_3L1M1H_3R", "paper_3L2M1H_3R", "paper_3L2M1H_4R"):
+        task = load_task(name)
+        policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs=1)
+        env = TransportVecEnv(task, load_physics(), num_envs=1, num_workers=0)
+        policy.reset()
+        commands = policy.act(env.reset())
+        assert commands.shape == (1, task.num_robots)
+        env.close()

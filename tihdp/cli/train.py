@@ -1,0 +1,127 @@
+"""``tihdp-train``: train a method on a scenario with MAPPO (both layers synchronously).
+
+    tihdp-train task=paper_2L1M1H_3R method=tihdp seed=0
+    tihdp-train method=two_layer_local algo.max_iterations=200 algo.hi.ppo.learning_rate=1e-4
+    tihdp-train resume=runs/train/paper_2L1M1H_3R/tihdp/seed0_<time>     # continue from the last checkpoint
+
+A run directory (``runs/train/<task>/<method>/seed<s>_<time>/``) holds the resolved config (``config.yaml``),
+the checkpoints (``model_<iteration>.pt``) and the training scalars (``train.mcap``).
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from tihdp.cli.common import one_line_errors, write_json
+from tihdp.config.schema import AlgoConfig, MethodConfig, PhysicsConfig, TaskConfig, TrainConfig
+from tihdp.config.store import register_configs
+from tihdp.config.validate import ConfigError, check_rules, to_typed
+from tihdp.paths import config_dir
+
+GROUPS = {"task": TaskConfig, "physics": PhysicsConfig, "method": MethodConfig, "algo": AlgoConfig}
+
+
+def parse(cfg: DictConfig) -> TrainConfig:
+    """Validate the composed config into a :class:`TrainConfig` (one-line :class:`ConfigError` otherwise)."""
+    typed = {name: to_typed(cfg.get(name), schema, name) for name, schema in GROUPS.items()}
+    top = {k: v for k, v in cfg.items() if k not in GROUPS}
+    allowed = ("seed", "device", "resume")
+    for key in top:
+        if key not in allowed:
+            raise ConfigError(key, f"unknown key; allowed: {', '.join([*GROUPS, *allowed])}")
+    run = TrainConfig(**typed, **top)
+    if not isinstance(run.seed, int) or isinstance(run.seed, bool):
+        raise ConfigError("seed", f"must be an integer (got {run.seed!r})")
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", str(run.device)):
+        raise ConfigError("device", f"must be cpu, cuda or cuda:<index> (got {run.device!r})")
+    if str(run.device).startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError("device", "CUDA is not available on this machine; use device=cpu")
+    check_rules(run, "")
+    return run
+
+
+def find_checkpoint(resume: str) -> Path:
+    """The checkpoint a ``resume=`` value names: a ``.pt`` file, or the newest ``model_<it>.pt`` of a run dir."""
+    path = Path(resume).expanduser()
+    if path.is_file():
+        return path
+    if path.is_dir():
+        models = sorted(path.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+        if models:
+            return models[-1]
+        raise ConfigError("resume", f"no model_<iteration>.pt in {path}")
+    raise ConfigError("resume", f"no such checkpoint or run directory: {path}")
+
+
+def _git_state() -> dict:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True, text=True, timeout=5)
+        return {"commit": commit.stdout.strip() or None, "dirty": bool(dirty.stdout.strip())}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+@hydra.main(config_path=str(config_dir()), config_name="train", version_base="1.3")
+@one_line_errors
+def _main(cfg: DictConfig) -> None:
+    run = parse(cfg)
+    checkpoint = find_checkpoint(run.resume) if run.resume else None
+    from tihdp.learn.hierarchy import HierarchicalEnv
+    from tihdp.learn.runner import HierarchicalRunner
+    from tihdp.logs import McapLogWriter
+    from tihdp.sim.vec.env import TransportVecEnv
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    write_json(run_dir / "git.json", _git_state())
+    random.seed(run.seed)
+    np.random.seed(run.seed)
+    torch.manual_seed(run.seed)
+    torch.set_num_threads(1)  # the simulation workers take the other cores while the policies act
+    algo = run.algo
+    workers = min(algo.num_workers or (os.cpu_count() or 1), algo.num_envs)
+    start = 0
+    if checkpoint is not None:
+        start = int(torch.load(checkpoint, map_location="cpu", weights_only=False)["iteration"])
+    # a resumed run draws new episodes: the env seed moves on with the iteration it starts from
+    env = TransportVecEnv(run.task, run.physics, num_envs=algo.num_envs, num_workers=workers,
+                          seed=run.seed * 1_000_003 + start * 7919)
+    writer = McapLogWriter(log_dir=str(run_dir))
+    try:
+        henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device)
+        runner = HierarchicalRunner(henv, run, log_dir=str(run_dir), writer=writer)
+        writer.store_config({"task": run.task.name}, OmegaConf.to_container(cfg, resolve=True))
+        if checkpoint is not None:
+            runner.load(checkpoint)
+            print(f"resumed from {checkpoint} at iteration {runner.iteration}")
+        remaining = algo.max_iterations - runner.iteration
+        print(f"training {run.method.name} on {run.task.name}: {algo.num_envs} envs x {run.task.num_robots} robots, "
+              f"{remaining} iterations of {algo.num_steps_per_env} steps -> {run_dir}")
+        torch.set_num_threads(1)
+        runner.learn(max(remaining, 0), progress=lambda line: print(line, flush=True))
+    finally:
+        writer.stop()
+        env.close()
+
+
+def main() -> None:
+    """Console entry point."""
+    register_configs()
+    _main()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

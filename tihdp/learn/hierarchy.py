@@ -1,0 +1,170 @@
+"""The TIHDP hierarchy around a batched transport env: pi_hi's observation and action, the target selection
+(dynamic task priority or a baseline pick), pi_lo's observation, commands and both layers' rewards.
+
+This is the one place where (env, robot) is flattened into the learners' batch: row ``b * N + i`` is robot i
+of env b, for both layers. Observation groups (TensorDict keys):
+
+- ``hi_actor``: o_hi (K nearest untransported objects, J nearest robots; paper IV-B-1), or, for
+  two_layer_global, the global observation of every robot and object. Shape: (B * N, F_hi).
+- ``hi_critic``: the actor's input plus the global state with the objects' masses (MAPPO's centralised critic).
+- ``lo_actor``: o_lo of paper IV-B-3 for the current target l*. Shape: (B * N, F_lo).
+- ``lo_critic``: o_lo plus the global state.
+
+One control step: :meth:`observe_hi` -> pi_hi acts -> :meth:`select` (priorities, l*) -> :meth:`observe_lo` ->
+pi_lo acts -> :meth:`step` (commands to the env, rewards of eq 7 for pi_hi and eqs 8-9 for pi_lo).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+
+from tihdp.allocation import (
+    GlobalPickSelector,
+    LocalPickSelector,
+    PriorityTargetSelector,
+    global_obs,
+    task_allocation_obs,
+    team_reward,
+)
+from tihdp.config.schema import MethodConfig, RewardConfig
+from tihdp.control.commands import NUM_COMMANDS, STOP
+from tihdp.control.observation import robot_control_obs
+from tihdp.control.reward import ControlRewardScales, robot_control_reward
+from tihdp.learn.adapter import global_state
+from tihdp.sim.state import TransportState, task_completion
+
+
+def hi_action_dim(method: MethodConfig, k: int, num_objects: int) -> tuple[int, str]:
+    """(action width, distribution) of pi_hi: K + 2 Bernoulli bits (priority), or one categorical index."""
+    if method.allocation == "priority":
+        return k + 2, "bernoulli"
+    return 1, "categorical"
+
+
+def hi_num_choices(method: MethodConfig, k: int, num_objects: int) -> int:
+    """Categories of the baselines' pick: K nearest (local) or all M objects (global)."""
+    return k if method.allocation == "local" else num_objects
+
+
+class Hierarchy:
+    """The per-robot pipeline between the two policies, batched over ``num_envs`` envs: last commands, the
+    target selector (priorities for TIHDP) and the current target l*. Used for training (inside
+    :class:`HierarchicalEnv`) and for deployment-style inference (:class:`~tihdp.learn.policy.HierarchicalPolicy`).
+    """
+
+    def __init__(self, num_envs: int, task, method: MethodConfig, device: str = "cpu"):
+        self.method, self.device = method, device
+        self.k, self.j = task.num_nearest_objects, task.num_nearest_robots
+        self.num_envs, self.num_robots, self.num_objects = num_envs, task.num_robots, task.num_objects
+        self.num_agents = num_envs * task.num_robots
+        b, n, m = num_envs, task.num_robots, task.num_objects
+        if method.allocation == "priority":
+            self.selector = PriorityTargetSelector(b, n, m, k_phi=method.k_phi, communicate=method.communicate)
+        elif method.allocation == "local":
+            self.selector = LocalPickSelector()
+        else:
+            self.selector = GlobalPickSelector()
+        self.last = torch.full((b, n), STOP, dtype=torch.long)
+        self.target = torch.zeros_like(self.last)
+        self.has_target = torch.zeros_like(self.last, dtype=torch.bool)
+        self.info: dict[str, torch.Tensor] = {}
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> None:
+        """Forget the given envs' last commands, priorities and targets (all when None)."""
+        keep = torch.ones(self.num_envs, 1, dtype=torch.bool)
+        keep[slice(None) if env_ids is None else torch.as_tensor(env_ids).long()] = False
+        # out of place: during rollouts these tensors are created in inference mode
+        self.last = torch.where(keep, self.last, STOP)
+        self.target = torch.where(keep, self.target, 0)
+        self.has_target = self.has_target & keep
+        self.selector.reset(None if env_ids is None else torch.as_tensor(env_ids).long())
+
+    def agent_mask(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Bool mask over the flattened agents (B * N,) of the given envs."""
+        mask = torch.zeros(self.num_envs, dtype=torch.bool)
+        mask[torch.as_tensor(env_ids).long()] = True
+        return mask.repeat_interleave(self.num_robots)
+
+    def _flat(self, x: torch.Tensor) -> torch.Tensor:
+        return x.reshape(self.num_agents, *x.shape[2:]).to(self.device)
+
+    def observe_hi(self, state: TransportState) -> TensorDict:
+        """pi_hi's actor and critic inputs (keeps the K nearest ids for :meth:`select`)."""
+        o_hi, self.ids, self.mask = task_allocation_obs(state, self.last, self.k, self.j)
+        if self.method.allocation == "global":
+            o_hi = global_obs(state, self.last)
+        critic = torch.cat([o_hi, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
+        return TensorDict({"hi_actor": self._flat(o_hi), "hi_critic": self._flat(critic)},
+                          batch_size=[self.num_agents], device=self.device)
+
+    def select(self, state: TransportState, hi_actions: torch.Tensor) -> None:
+        """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP)."""
+        a = hi_actions.detach().to("cpu").reshape(self.num_envs, self.num_robots, -1)
+        a = a.round().long() if self.method.allocation == "priority" else a[..., 0].round().long()
+        self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, a)
+
+    def observe_lo(self, state: TransportState) -> TensorDict:
+        """pi_lo's actor and critic inputs for the current target."""
+        o_lo = robot_control_obs(state, self.target, self.has_target, self.last)
+        critic = torch.cat([o_lo, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
+        return TensorDict({"lo_actor": self._flat(o_lo), "lo_critic": self._flat(critic)},
+                          batch_size=[self.num_agents], device=self.device)
+
+    def commands(self, lo_actions: torch.Tensor) -> torch.Tensor:
+        """pi_lo's actions (B * N, 1) as command indices. Shape: (B, N) long."""
+        commands = lo_actions.detach().to("cpu")[..., 0].round().long().clamp(0, NUM_COMMANDS - 1)
+        return commands.reshape(self.num_envs, self.num_robots)
+
+
+class HierarchicalEnv(Hierarchy):
+    """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment."""
+
+    def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu"):
+        super().__init__(env.num_envs, env.task, method, device)
+        self.env = env
+        self.reward_cfg = reward
+        self.lo_scales = ControlRewardScales(progress=reward.progress, nearest=reward.nearest,
+                                             approach=reward.approach, near_distance=reward.near_distance)
+        self.reset()
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> None:
+        """New episodes everywhere (``env_ids`` None), or just forget the given envs' pipeline state."""
+        if env_ids is None:
+            self.state: TransportState = self.env.reset()
+        super().reset(env_ids)
+
+    def observe_hi(self) -> TensorDict:  # type: ignore[override]
+        return super().observe_hi(self.state)
+
+    def select(self, hi_actions: torch.Tensor) -> None:  # type: ignore[override]
+        super().select(self.state, hi_actions)
+
+    def observe_lo(self) -> TensorDict:  # type: ignore[override]
+        return super().observe_lo(self.state)
+
+    def step(self, lo_actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
+        """Apply pi_lo's commands for one control step.
+
+        Returns:
+            ``(r_hi, r_lo, dones, extras)``, each per agent (B * N,); extras hold ``time_outs`` and ``log``
+            (reward terms by name; TCR, FTCR and length of the episodes that ended).
+        """
+        commands = self.commands(lo_actions)
+        out = self.env.step(commands)
+        r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress)  # eq 7, the same for every robot
+        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales)  # eqs 8-9
+        done = out.done
+        log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
+        log["Reward/hi_team"] = r_hi.mean()
+        self.last = commands
+        if done.any():
+            tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
+            log["Episode/tcr"] = tcr
+            log["Episode/ftcr"] = (tcr >= 1.0).float()
+            log["Episode/length"] = out.episode_step[done].float()
+            Hierarchy.reset(self, torch.nonzero(done).flatten())
+        self.state = out.next_state
+        per_agent = lambda x: x.repeat_interleave(self.num_robots).to(self.device)  # noqa: E731
+        extras = {"time_outs": per_agent(out.truncated & ~out.terminated), "log": log}
+        return self._flat(r_hi), self._flat(lo_terms["total"]), per_agent(done), extras

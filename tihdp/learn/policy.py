@@ -1,0 +1,92 @@
+"""A trained hierarchy as a controller: pi_hi -> task priority -> pi_lo, deterministic, batched over envs.
+
+``HierarchicalPolicy.from_checkpoint(path, task)`` rebuilds both actors from a :class:`HierarchicalRunner`
+checkpoint for any scenario the method supports: TIHDP and two_layer_local observe a fixed number of entities
+(K, J), so they run with any N and M; two_layer_global's input and output sizes are tied to the N and M it
+was trained on, and asking it for another scenario raises a :class:`~tihdp.config.ConfigError`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from rsl_rl.utils import resolve_callable
+
+from tihdp.config.schema import LayerConfig, MethodConfig, NetworkConfig, PPOConfig, TaskConfig
+from tihdp.config.validate import ConfigError
+from tihdp.learn.hierarchy import Hierarchy, hi_action_dim, hi_num_choices
+from tihdp.learn.models import model_cfgs
+from tihdp.sim.state import TransportState
+
+
+def _layer(d: dict) -> LayerConfig:
+    return LayerConfig(ppo=PPOConfig(**d["ppo"]), network=NetworkConfig(**d["network"]))
+
+
+def _actor(obs, prefix: str, num_actions: int, layer: LayerConfig, dist: str, choices, state_dict):
+    cfg, _ = model_cfgs(layer, dist, choices)
+    cls = resolve_callable(cfg.pop("class_name"))
+    model = cls(obs, {"actor": [f"{prefix}_actor"]}, "actor", num_actions, **cfg)
+    model.load_state_dict(state_dict)
+    return model.eval()
+
+
+class HierarchicalPolicy:
+    """Deterministic TIHDP (or baseline) controller: ``reset(env_ids, seeds)`` / ``act(state) -> commands``."""
+
+    def __init__(self, hierarchy: Hierarchy, actor_hi, actor_lo):
+        self.hierarchy, self.actor_hi, self.actor_lo = hierarchy, actor_hi, actor_lo
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, task: TaskConfig, num_envs: int) -> HierarchicalPolicy:
+        """Rebuild the actors of a checkpoint for ``num_envs`` envs of ``task``."""
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        cfg = ckpt["config"]
+        method = MethodConfig(**cfg["method"])
+        trained = cfg["task"]
+        n_trained = trained["num_robots"]
+        m_trained = sum(trained["objects"].values())
+        if method.allocation == "global" and (task.num_robots, task.num_objects) != (n_trained, m_trained):
+            raise ConfigError("task", f"{method.name} was trained with N={n_trained} robots and M={m_trained} "
+                              f"objects and runs only there; {task.name} has N={task.num_robots}, "
+                              f"M={task.num_objects}")
+        for key in ("num_nearest_objects", "num_nearest_robots"):
+            if getattr(task, key) != trained[key]:
+                raise ConfigError(f"task.{key}", f"must be {trained[key]}, as in training (got {getattr(task, key)})")
+        hierarchy = Hierarchy(num_envs, task, method)
+        dummy = _dummy_state(num_envs, task)
+        width, dist = hi_action_dim(method, task.num_nearest_objects, task.num_objects)
+        choices = None if dist == "bernoulli" else hi_num_choices(method, task.num_nearest_objects, m_trained)
+        actor_hi = _actor(hierarchy.observe_hi(dummy), "hi", width, _layer(cfg["algo"]["hi"]), dist, choices,
+                          ckpt["hi"]["actor_state_dict"])
+        actor_lo = _actor(hierarchy.observe_lo(dummy), "lo", 1, _layer(cfg["algo"]["lo"]), "categorical", 9,
+                          ckpt["lo"]["actor_state_dict"])
+        return cls(hierarchy, actor_hi, actor_lo)
+
+    def reset(self, env_ids=None, seeds=None) -> None:
+        """Forget the given envs' priorities, last commands and LSTM state."""
+        self.hierarchy.reset(env_ids)
+        if env_ids is None:
+            self.actor_hi.reset()
+        elif self.actor_hi.is_recurrent:
+            self.actor_hi.reset(self.hierarchy.agent_mask(env_ids))
+
+    @torch.no_grad()  # not inference_mode: the commands and last commands get updated in place later
+    def act(self, state: TransportState) -> torch.Tensor:
+        """Commands of every robot for the current state. Shape: (num_envs, num_robots), long."""
+        h = self.hierarchy
+        h.select(state, self.actor_hi(h.observe_hi(state)))
+        commands = h.commands(self.actor_lo(h.observe_lo(state)))
+        h.last = commands
+        return commands
+
+
+def _dummy_state(num_envs: int, task: TaskConfig) -> TransportState:
+    """A state of the right shapes (for building models)."""
+    n, m = task.num_robots, task.num_objects
+    z = torch.zeros
+    return TransportState(robot_pose=z(num_envs, n, 3), robot_vel=z(num_envs, n, 3), object_pos=z(num_envs, m, 2),
+                          object_vel=z(num_envs, m, 2), goal_pos=torch.ones(num_envs, m, 2),
+                          object_class=z(num_envs, m, dtype=torch.long), object_mass=z(num_envs, m),
+                          delivered=z(num_envs, m, dtype=torch.bool))

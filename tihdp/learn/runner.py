@@ -1,0 +1,144 @@
+"""``HierarchicalRunner``: rsl-rl's on-policy loop, adapted to train pi_hi and pi_lo synchronously.
+
+Each layer has its own rsl-rl PPO (its own rollout storage, recurrent for pi_hi, centralised critic and reward);
+both act at every 10 Hz control step (see :mod:`tihdp.learn.hierarchy` for the order). The loop is rsl-rl's
+``act -> env.step -> process_env_step -> compute_returns -> update``, once per layer. Checkpoints hold both
+layers (models, optimisers, learning rates), the iteration and the RNG states.
+"""
+
+from __future__ import annotations
+
+import random
+import statistics
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from tihdp.config.schema import TrainConfig
+from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_num_choices
+from tihdp.learn.models import build_ppo
+
+CHECKPOINT_VERSION = 1
+
+
+class HierarchicalRunner:
+    """Trains both TIHDP layers with MAPPO on a :class:`HierarchicalEnv`.
+
+    Args:
+        henv: The hierarchy around the vectorized env.
+        cfg: The validated training config.
+        log_dir: Run directory for checkpoints and ``train.mcap``; None logs nothing.
+        writer: Optional scalar writer with ``add_scalar(tag, value, step)`` / ``stop()`` (MCAP by default).
+    """
+
+    def __init__(self, henv: HierarchicalEnv, cfg: TrainConfig, log_dir: str | None = None, writer=None):
+        self.henv, self.cfg, self.device = henv, cfg, cfg.device
+        self.log_dir = Path(log_dir) if log_dir else None
+        algo, task = cfg.algo, henv.env.task
+        width, dist = hi_action_dim(cfg.method, task.num_nearest_objects, task.num_objects)
+        choices = None if dist == "bernoulli" else hi_num_choices(cfg.method, task.num_nearest_objects,
+                                                                   task.num_objects)
+        self.alg_hi = build_ppo(henv.observe_hi(), "hi", henv.num_agents, width, algo.hi, dist, choices,
+                                algo.num_steps_per_env, self.device)
+        self.alg_lo = build_ppo(henv.observe_lo(), "lo", henv.num_agents, 1, algo.lo, "categorical", 9,
+                                algo.num_steps_per_env, self.device)
+        self.writer = writer
+        self.iteration = 0
+        self.env_steps = 0
+        self.returns = deque(maxlen=200)
+        self.tcr = deque(maxlen=200)
+        self._episode_return = torch.zeros(henv.env.num_envs)
+
+    # ---------------------------------------------------------------- the loop
+    def _collect(self, obs_hi):
+        h, n = self.henv, self.henv.num_robots
+        logs: dict[str, list] = {}
+        for _ in range(self.cfg.algo.num_steps_per_env):
+            h.select(self.alg_hi.act(obs_hi))
+            a_lo = self.alg_lo.act(h.observe_lo())
+            r_hi, r_lo, dones, extras = h.step(a_lo)
+            obs_hi = h.observe_hi()
+            self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
+            self.alg_lo.process_env_step(obs_hi, r_lo, dones, extras)  # obs is used by rsl-rl's RND only
+            env_done = dones.reshape(-1, n)[:, 0].cpu()
+            self._episode_return += r_hi.reshape(-1, n)[:, 0].cpu()
+            self.returns.extend(self._episode_return[env_done].tolist())
+            self._episode_return[env_done] = 0.0
+            for key, value in extras["log"].items():
+                logs.setdefault(key, []).append(value.float().reshape(-1))
+            if "Episode/tcr" in extras["log"]:
+                self.tcr.extend(extras["log"]["Episode/tcr"].tolist())
+        self.alg_hi.compute_returns(obs_hi)
+        # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
+        self.alg_lo.compute_returns(h.observe_lo())
+        return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
+
+    def learn(self, num_iterations: int, progress=print) -> None:
+        """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``."""
+        obs_hi = self.henv.observe_hi()
+        self.alg_hi.train_mode()
+        self.alg_lo.train_mode()
+        steps_per_it = self.cfg.algo.num_steps_per_env * self.henv.env.num_envs
+        for _ in range(num_iterations):
+            t0 = time.perf_counter()
+            with torch.inference_mode():
+                obs_hi, logs = self._collect(obs_hi)
+            t1 = time.perf_counter()
+            loss_hi, loss_lo = self.alg_hi.update(), self.alg_lo.update()
+            t2 = time.perf_counter()
+            self.iteration += 1
+            self.env_steps += steps_per_it
+            fps = steps_per_it / (t2 - t0)
+            mean_return = statistics.fmean(self.returns) if self.returns else float("nan")
+            tcr = statistics.fmean(self.tcr) if self.tcr else float("nan")
+            scalars = {**logs, "Train/mean_episode_return": mean_return, "Train/tcr": tcr,
+                       "Perf/env_steps_per_s": fps, "Perf/collection_time": t1 - t0, "Perf/learning_time": t2 - t1,
+                       "Perf/env_steps": self.env_steps, "Loss/hi_learning_rate": self.alg_hi.learning_rate,
+                       "Loss/lo_learning_rate": self.alg_lo.learning_rate,
+                       **{f"Loss/hi_{k}": v for k, v in loss_hi.items()},
+                       **{f"Loss/lo_{k}": v for k, v in loss_lo.items()}}
+            if self.writer is not None:
+                for tag, value in scalars.items():
+                    self.writer.add_scalar(tag, float(value), self.iteration)
+            progress(f"it {self.iteration:>5}  {fps:>7,.0f} env-steps/s  return {mean_return:8.2f}  "
+                     f"TCR {tcr:.3f}  lr {self.alg_lo.learning_rate:.1e}")
+            if self.log_dir and self.iteration % self.cfg.algo.save_interval == 0:
+                self.save(self.log_dir / f"model_{self.iteration}.pt")
+        if self.log_dir:
+            self.save(self.log_dir / f"model_{self.iteration}.pt")
+
+    # ---------------------------------------------------------------- checkpoints
+    def save(self, path: str | Path) -> Path:
+        """Both layers, optimisers, learning rates, iteration and RNG states (written atomically)."""
+        from dataclasses import asdict
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        state = {
+            "version": CHECKPOINT_VERSION,
+            "hi": self.alg_hi.save(), "lo": self.alg_lo.save(),
+            "hi_learning_rate": self.alg_hi.learning_rate, "lo_learning_rate": self.alg_lo.learning_rate,
+            "iteration": self.iteration, "env_steps": self.env_steps,
+            "rng": {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()},
+            "config": asdict(self.cfg),
+        }
+        tmp = path.with_suffix(".tmp")
+        torch.save(state, tmp)
+        tmp.replace(path)
+        return path
+
+    def load(self, path: str | Path) -> dict:
+        """Restore everything :meth:`save` wrote; the next :meth:`learn` continues at the saved iteration."""
+        state = torch.load(path, map_location=self.device, weights_only=False)
+        self.alg_hi.load(state["hi"], None, strict=True)
+        self.alg_lo.load(state["lo"], None, strict=True)
+        self.alg_hi.learning_rate = state["hi_learning_rate"]
+        self.alg_lo.learning_rate = state["lo_learning_rate"]
+        self.iteration, self.env_steps = state["iteration"], state["env_steps"]
+        torch.set_rng_state(state["rng"]["torch"])
+        np.random.set_state(state["rng"]["numpy"])
+        random.setstate(state["rng"]["python"])
+        return state
