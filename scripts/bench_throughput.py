@@ -3,7 +3,7 @@
 (a) bare PhysX: a minimal SAPIEN loop over the same scene (set drive targets, step, read poses), with the same
     processes and copies per process as (b);
 (b) the vectorized env (TransportVecEnv) with random commands;
-(c) the full training loop: rsl-rl's OnPolicyRunner with PPO on the robot-control adapter (collection + update).
+(c) the full training loop of tihdp-train: both layers' collection and both PPO updates (HierarchicalRunner).
 Each is measured in ``--rounds`` interleaved rounds (the machines are noisy); ratios are per round, and the
 median is reported. Then the scaling: (b) for E in {1, 8, 32, 64} and for scenarios of 3 robots / 4 objects,
 4 / 6 and 8 / 12. The last line is JSON.
@@ -15,8 +15,6 @@ median is reported. Then the scaling: (b) for E in {1, 8, 32, 64} and for scenar
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import json
 import os
 import statistics
@@ -64,43 +62,28 @@ def memory_per_env(env: TransportVecEnv) -> float:
     return sum(rss_mb(p) for p in pids) / env.num_envs
 
 
-def train_cfg(steps_per_env: int) -> dict:
-    """PPO on the robot-control layer: Table II's [256, 128, 64] MLPs, the 9-command categorical."""
-    mlp = {"class_name": "MLPModel", "hidden_dims": [256, 128, 64], "activation": "elu", "obs_normalization": True}
-    return {
-        "num_steps_per_env": steps_per_env,
-        "save_interval": 10**9,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "algorithm": {"class_name": "PPO", "learning_rate": 3e-4, "entropy_coef": 0.01, "num_learning_epochs": 5,
-                      "num_mini_batches": 4, "schedule": "fixed"},
-        "actor": {**mlp, "distribution_cfg": {"class_name": "tihdp.learn.distributions:CategoricalDistribution",
-                                              "num_categories": 9}},
-        "critic": mlp,
-    }
-
-
 def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, seed: int = 0) -> list[dict]:
-    """Interleaved: one OnPolicyRunner.learn iteration (collection + PPO update), then a bare-PhysX burst of the
-    same number of steps on the same scenes."""
-    from rsl_rl.runners import OnPolicyRunner
-
-    from tihdp.learn.adapter import RobotControlVecEnv
+    """Interleaved: one iteration of tihdp-train's loop (HierarchicalRunner: both layers collect, both PPO updates,
+    shipped conf/algo/mappo.yaml settings), then a bare-PhysX burst of the same steps on the same scenes."""
+    from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
+    from tihdp.learn.hierarchy import HierarchicalEnv
+    from tihdp.learn.runner import HierarchicalRunner
 
     torch.manual_seed(seed)
-    adapter = RobotControlVecEnv(env)
+    algo = AlgoConfig(num_envs=env.num_envs, num_steps_per_env=steps_per_env)
+    cfg = TrainConfig(task=env.task, physics=env.physics, method=MethodConfig(), algo=algo, seed=seed)
+    henv = HierarchicalEnv(env, cfg.method, algo.reward)
+    runner = HierarchicalRunner(henv, cfg)
+    quiet = lambda line: None  # noqa: E731
+    runner.learn(1, progress=quiet)  # warm-up
     rows = []
-    with contextlib.redirect_stdout(io.StringIO()):
-        runner = OnPolicyRunner(adapter, train_cfg(steps_per_env), log_dir=None)
-        runner.learn(num_learning_iterations=1)  # warm-up
-        for it in range(iterations):
-            torch.set_num_threads(os.cpu_count() or 1)  # the update may use every core; workers idle meanwhile
-            t0 = time.perf_counter()
-            runner.learn(num_learning_iterations=1)
-            t_c = time.perf_counter() - t0
-            torch.set_num_threads(1)
-            t_a = env.bare_physx_seconds(steps_per_env, seed=100 + it)
-            adapter.reset()
-            rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c))
+    for it in range(iterations):
+        t0 = time.perf_counter()
+        runner.learn(1, progress=quiet)
+        t_c = time.perf_counter() - t0
+        t_a = env.bare_physx_seconds(steps_per_env, seed=100 + it)
+        henv.reset()
+        rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c))
     return rows
 
 

@@ -8,6 +8,7 @@ layers (models, optimisers, learning rates), the iteration and the RNG states.
 
 from __future__ import annotations
 
+import os
 import random
 import statistics
 import time
@@ -87,7 +88,11 @@ class HierarchicalRunner:
             with torch.inference_mode():
                 obs_hi, logs = self._collect(obs_hi)
             t1 = time.perf_counter()
+            # the simulation workers idle during the update: let it use every core, then give them back
+            threads = torch.get_num_threads()
+            torch.set_num_threads(os.cpu_count() or 1)
             loss_hi, loss_lo = self.alg_hi.update(), self.alg_lo.update()
+            torch.set_num_threads(threads)
             t2 = time.perf_counter()
             self.iteration += 1
             self.env_steps += steps_per_it
