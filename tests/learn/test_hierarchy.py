@@ -131,3 +131,17 @@ def test_local_methods_run_on_every_paper_scenario(tmp_path):
         commands = policy.act(env.reset())
         assert commands.shape == (1, task.num_robots)
         env.close()
+
+
+def test_same_seed_same_training():
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    weights = []
+    for _ in range(2):
+        torch.manual_seed(7)
+        runner, env = make_runner(task, "tihdp")
+        runner.learn(2, progress=lambda line: None)
+        weights.append([p.clone() for p in runner.alg_lo.actor.parameters()] +
+                       [p.clone() for p in runner.alg_hi.actor.parameters()])
+        env.close()
+    for a, b in zip(*weights, strict=True):
+        assert torch.equal(a, b)

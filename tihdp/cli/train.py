@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import random
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -85,6 +86,10 @@ def _main(cfg: DictConfig) -> None:
     from tihdp.sim.vec.env import TransportVecEnv
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    # SIGTERM (a scheduler's stop, `kill`) and SIGINT (also when started in the background) end the run through
+    # Python's unwinding, so the runner saves a checkpoint and the MCAP file is finished
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     write_json(run_dir / "git.json", _git_state())
     random.seed(run.seed)

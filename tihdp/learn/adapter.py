@@ -19,6 +19,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from tihdp.allocation.observation import nearest_untransported as k_nearest_untransported
 from tihdp.control.commands import STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
@@ -29,9 +30,8 @@ TargetFn = Callable[[TransportState], tuple[torch.Tensor, torch.Tensor]]
 
 def nearest_untransported(state: TransportState) -> tuple[torch.Tensor, torch.Tensor]:
     """l* = each robot's nearest undelivered object. Returns (target (B, N) long, has_target (B, N) bool)."""
-    d = torch.cdist(state.robot_pose[..., :2], state.object_pos)
-    d = d.masked_fill(state.delivered.unsqueeze(1), float("inf"))
-    return d.argmin(-1), torch.isfinite(d).any(-1)
+    ids, mask = k_nearest_untransported(state, 1)
+    return ids[..., 0], mask[..., 0]
 
 
 def global_state(state: TransportState) -> torch.Tensor:

@@ -83,6 +83,16 @@ class HierarchicalRunner:
         self.alg_hi.train_mode()
         self.alg_lo.train_mode()
         steps_per_it = self.cfg.algo.num_steps_per_env * self.henv.env.num_envs
+        try:
+            self._learn(num_iterations, obs_hi, steps_per_it, progress)
+        except (KeyboardInterrupt, SystemExit):
+            if self.log_dir:  # stopped from outside: keep what was learnt, resume= continues from here
+                progress(f"interrupted: saving {self.save(self.log_dir / f'model_{self.iteration}.pt')}")
+            raise
+        if self.log_dir:
+            self.save(self.log_dir / f"model_{self.iteration}.pt")
+
+    def _learn(self, num_iterations: int, obs_hi, steps_per_it: int, progress) -> None:
         for _ in range(num_iterations):
             t0 = time.perf_counter()
             with torch.inference_mode():
@@ -112,8 +122,6 @@ class HierarchicalRunner:
                      f"TCR {tcr:.3f}  lr {self.alg_lo.learning_rate:.1e}")
             if self.log_dir and self.iteration % self.cfg.algo.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.iteration}.pt")
-        if self.log_dir:
-            self.save(self.log_dir / f"model_{self.iteration}.pt")
 
     # ---------------------------------------------------------------- checkpoints
     def save(self, path: str | Path) -> Path:
