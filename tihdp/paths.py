@@ -9,19 +9,21 @@ directory are used instead.
 
 from __future__ import annotations
 
-from importlib import resources
+import importlib.util
 from pathlib import Path
 
 _SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 
 def _locate(package: str, source_folder: str) -> Path:
+    # the data folders are namespace packages (no __init__.py): take their location from the import system
     try:
-        path = Path(str(resources.files(package)))
-        if path.is_dir():
-            return path
+        spec = importlib.util.find_spec(package)
     except ModuleNotFoundError:
-        pass
+        spec = None
+    for location in (spec.submodule_search_locations or []) if spec else []:
+        if Path(location).is_dir():
+            return Path(location)
     path = _SOURCE_ROOT / source_folder
     if path.is_dir():
         return path
