@@ -62,7 +62,8 @@ def memory_per_env(env: TransportVecEnv) -> float:
     return sum(rss_mb(p) for p in pids) / env.num_envs
 
 
-def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, seed: int = 0) -> list[dict]:
+def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, seed: int = 0,
+                  algo_overrides: list[str] | None = None) -> list[dict]:
     """Interleaved: one iteration of tihdp-train's loop (HierarchicalRunner: both layers collect, both PPO updates,
     shipped conf/algo/mappo.yaml settings), then a bare-PhysX burst of the same steps on the same scenes."""
     from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
@@ -70,7 +71,15 @@ def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, see
     from tihdp.learn.runner import HierarchicalRunner
 
     torch.manual_seed(seed)
-    algo = AlgoConfig(num_envs=env.num_envs, num_steps_per_env=steps_per_env)
+    from omegaconf import OmegaConf
+
+    from tihdp.config.validate import to_typed
+
+    node = OmegaConf.structured(AlgoConfig(num_envs=env.num_envs, num_steps_per_env=steps_per_env))
+    for item in algo_overrides or []:
+        key, _, value = item.partition("=")
+        OmegaConf.update(node, key.removeprefix("algo."), OmegaConf.create({"v": value}).v if value else None)
+    algo = to_typed(node, AlgoConfig, "algo")
     cfg = TrainConfig(task=env.task, physics=env.physics, method=MethodConfig(), algo=algo, seed=seed)
     henv = HierarchicalEnv(env, cfg.method, algo.reward)
     runner = HierarchicalRunner(henv, cfg)
@@ -114,6 +123,8 @@ def main() -> None:
     parser.add_argument("--train-iterations", type=int, default=4)
     parser.add_argument("--steps-per-env", type=int, default=64, help="rollout length per PPO update")
     parser.add_argument("--no-train", action="store_true")
+    parser.add_argument("--algo", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="overrides of the training loop's algo config, e.g. lo.ppo.num_learning_epochs=2")
     parser.add_argument("--no-scaling", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -129,7 +140,7 @@ def main() -> None:
         print(f"round {r}: bare PhysX {row['physx']:,.0f} env-steps/s, env {row['env']:,.0f} ({row['env_ratio']:.2f})")
     memory = memory_per_env(env)
     if not args.no_train:
-        train = train_vs_bare(env, args.train_iterations, args.steps_per_env)
+        train = train_vs_bare(env, args.train_iterations, args.steps_per_env, algo_overrides=args.algo)
         for r, row in enumerate(train):
             print(f"iteration {r}: training loop {row['train']:,.0f} env-steps/s ({row['train_ratio']:.2f} of bare)")
     env.close()
