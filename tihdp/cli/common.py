@@ -57,6 +57,22 @@ def one_line_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
+def top_level(cfg, groups, allowed: tuple[str, ...], integers: tuple[str, ...] = ()) -> dict:
+    """The composed config's keys outside the ``groups``, checked: only ``allowed`` ones, ``integers`` integral.
+
+    Raises:
+        ConfigError: naming the first unknown key (and every allowed one) or the first non-integer value.
+    """
+    top = {k: v for k, v in cfg.items() if k not in groups}
+    for key in sorted(top):
+        if key not in allowed:
+            raise ConfigError(key, f"unknown key; allowed: {', '.join([*groups, *allowed])}")
+    for key in integers:
+        if key in top and (not isinstance(top[key], int) or isinstance(top[key], bool)):
+            raise ConfigError(key, f"must be an integer (got {top[key]!r})")
+    return top
+
+
 def write_json(path: str | os.PathLike, data: dict) -> Path:
     """Write ``data`` as JSON atomically (temporary file, then rename): readers never see half a file."""
     path = Path(path)

@@ -15,7 +15,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from tihdp.cli.common import ProgressLine, one_line_errors, write_json
+from tihdp.cli.common import ProgressLine, one_line_errors, top_level, write_json
 from tihdp.config.schema import EvalConfig, PhysicsConfig, RandomPolicyConfig, ScriptedPolicyConfig, TaskConfig
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
@@ -43,15 +43,9 @@ def parse(cfg: DictConfig):
     if name not in POLICIES:
         raise ConfigError("policy.name", f"must be one of {', '.join(POLICIES)} (got {name!r})")
     policy = to_typed(policy_node, POLICIES[name], "policy")
-    top = {k: v for k, v in cfg.items() if k not in ("task", "physics", "policy")}
-    allowed = ("episodes", "seed", "out", "num_envs", "num_workers", "checkpoint")
-    unknown = set(top) - set(allowed)
-    if unknown:
-        raise ConfigError(sorted(unknown)[0], f"unknown key; allowed: task, physics, policy, {', '.join(allowed)}")
+    integers = ("episodes", "seed", "num_envs", "num_workers")
+    top = top_level(cfg, ("task", "physics", "policy"), (*integers, "out", "checkpoint"), integers)
     run = EvalConfig(task=task, physics=physics, policy=policy, **top)
-    for field in ("episodes", "seed", "num_envs", "num_workers"):
-        if not isinstance(getattr(run, field), int) or isinstance(getattr(run, field), bool):
-            raise ConfigError(field, f"must be an integer (got {getattr(run, field)!r})")
     check_rules(run, "")
     return run
 

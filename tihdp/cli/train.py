@@ -24,7 +24,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from tihdp.cli.common import one_line_errors, write_json
+from tihdp.cli.common import one_line_errors, top_level, write_json
 from tihdp.config.schema import AlgoConfig, MethodConfig, PhysicsConfig, TaskConfig, TrainConfig
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
@@ -36,14 +36,7 @@ GROUPS = {"task": TaskConfig, "physics": PhysicsConfig, "method": MethodConfig, 
 def parse(cfg: DictConfig) -> TrainConfig:
     """Validate the composed config into a :class:`TrainConfig` (one-line :class:`ConfigError` otherwise)."""
     typed = {name: to_typed(cfg.get(name), schema, name) for name, schema in GROUPS.items()}
-    top = {k: v for k, v in cfg.items() if k not in GROUPS}
-    allowed = ("seed", "device", "resume")
-    for key in top:
-        if key not in allowed:
-            raise ConfigError(key, f"unknown key; allowed: {', '.join([*GROUPS, *allowed])}")
-    run = TrainConfig(**typed, **top)
-    if not isinstance(run.seed, int) or isinstance(run.seed, bool):
-        raise ConfigError("seed", f"must be an integer (got {run.seed!r})")
+    run = TrainConfig(**typed, **top_level(cfg, tuple(GROUPS), ("seed", "device", "resume"), ("seed",)))
     if not re.fullmatch(r"cpu|cuda(:\d+)?", str(run.device)):
         raise ConfigError("device", f"must be cpu, cuda or cuda:<index> (got {run.device!r})")
     if str(run.device).startswith("cuda") and not torch.cuda.is_available():

@@ -34,6 +34,15 @@ def nearest_untransported(state: TransportState) -> tuple[torch.Tensor, torch.Te
     return ids[..., 0], mask[..., 0]
 
 
+def episode_log(out) -> dict[str, torch.Tensor]:
+    """TCR, FTCR and length of the episodes that ended in a ``VecStep`` (empty when none did), for ``extras["log"]``."""
+    done = out.done
+    if not done.any():
+        return {}
+    tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
+    return {"Episode/tcr": tcr, "Episode/ftcr": (tcr >= 1.0).float(), "Episode/length": out.episode_step[done].float()}
+
+
 def global_state(state: TransportState) -> torch.Tensor:
     """The critic's view of the whole scene, world frame, masses included. Shape: (B, N * 7 + M * 8)."""
     yaw = state.robot_pose[..., 2:3]
@@ -91,11 +100,7 @@ class RobotControlVecEnv(VecEnv):
         self._target = self.target_fn(self._state)
         self.episode_length_buf = self._per_robot(torch.where(done, 0, out.episode_step))
         log = {f"Reward/{k}": v.mean() for k, v in terms.items() if k != "total"}
-        if done.any():
-            tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
-            log["Episode/tcr"] = tcr
-            log["Episode/ftcr"] = (tcr >= 1.0).float()
-            log["Episode/length"] = out.episode_step[done].float()
+        log.update(episode_log(out))
         extras = {"time_outs": self._per_robot(out.truncated & ~out.terminated), "log": log}
         rewards = terms["total"].reshape(-1)
         return self.get_observations(), rewards.to(self.device), self._per_robot(done).to(self.device), extras

@@ -31,11 +31,11 @@ from tihdp.config.schema import MethodConfig, RewardConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
-from tihdp.learn.adapter import global_state
-from tihdp.sim.state import TransportState, task_completion
+from tihdp.learn.adapter import episode_log, global_state
+from tihdp.sim.state import TransportState
 
 
-def hi_action_dim(method: MethodConfig, k: int, num_objects: int) -> tuple[int, str]:
+def hi_action_dim(method: MethodConfig, k: int) -> tuple[int, str]:
     """(action width, distribution) of pi_hi: K + 2 Bernoulli bits (priority), or one categorical index."""
     if method.allocation == "priority":
         return k + 2, "bernoulli"
@@ -157,12 +157,9 @@ class HierarchicalEnv(Hierarchy):
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()
+        log.update(episode_log(out))
         self.last = commands
         if done.any():
-            tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
-            log["Episode/tcr"] = tcr
-            log["Episode/ftcr"] = (tcr >= 1.0).float()
-            log["Episode/length"] = out.episode_step[done].float()
             Hierarchy.reset(self, torch.nonzero(done).flatten())
         self.state = out.next_state
         per_agent = lambda x: x.repeat_interleave(self.num_robots).to(self.device)  # noqa: E731

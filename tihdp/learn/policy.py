@@ -56,7 +56,7 @@ class HierarchicalPolicy:
                 raise ConfigError(f"task.{key}", f"must be {trained[key]}, as in training (got {getattr(task, key)})")
         hierarchy = Hierarchy(num_envs, task, method)
         dummy = _dummy_state(num_envs, task)
-        width, dist = hi_action_dim(method, task.num_nearest_objects, task.num_objects)
+        width, dist = hi_action_dim(method, task.num_nearest_objects)
         choices = None if dist == "bernoulli" else hi_num_choices(method, task.num_nearest_objects, m_trained)
         actor_hi = _actor(hierarchy.observe_hi(dummy), "hi", width, _layer(cfg["algo"]["hi"]), dist, choices,
                           ckpt["hi"]["actor_state_dict"])

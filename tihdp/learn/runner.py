@@ -39,7 +39,7 @@ class HierarchicalRunner:
         self.henv, self.cfg, self.device = henv, cfg, cfg.device
         self.log_dir = Path(log_dir) if log_dir else None
         algo, task = cfg.algo, henv.env.task
-        width, dist = hi_action_dim(cfg.method, task.num_nearest_objects, task.num_objects)
+        width, dist = hi_action_dim(cfg.method, task.num_nearest_objects)
         choices = None if dist == "bernoulli" else hi_num_choices(cfg.method, task.num_nearest_objects,
                                                                    task.num_objects)
         self.alg_hi = build_ppo(henv.observe_hi(), "hi", henv.num_agents, width, algo.hi, dist, choices,
