@@ -62,27 +62,38 @@ def memory_per_env(env: TransportVecEnv) -> float:
     return sum(rss_mb(p) for p in pids) / env.num_envs
 
 
+class _PerfScalars:
+    """A runner writer that keeps the last iteration's collection and update times."""
+
+    def __init__(self):
+        self.last: dict[str, float] = {}
+
+    def add_scalar(self, tag: str, value: float, step: int) -> None:
+        if tag.startswith("Perf/"):
+            self.last[tag] = value
+
+
 def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, seed: int = 0,
                   algo_overrides: list[str] | None = None) -> list[dict]:
     """Interleaved: one iteration of tihdp-train's loop (HierarchicalRunner: both layers collect, both PPO updates,
-    shipped conf/algo/mappo.yaml settings), then a bare-PhysX burst of the same steps on the same scenes."""
-    from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
+    conf/algo/mappo.yaml with ``algo_overrides``), then a bare-PhysX burst of the same steps on the same scenes."""
+    from omegaconf import OmegaConf
+
+    from tihdp.config import load_algo
+    from tihdp.config.schema import MethodConfig, TrainConfig
     from tihdp.learn.hierarchy import HierarchicalEnv
     from tihdp.learn.runner import HierarchicalRunner
 
     torch.manual_seed(seed)
-    from omegaconf import OmegaConf
-
-    from tihdp.config.validate import to_typed
-
-    node = OmegaConf.structured(AlgoConfig(num_envs=env.num_envs, num_steps_per_env=steps_per_env))
+    overrides = {}
     for item in algo_overrides or []:
         key, _, value = item.partition("=")
-        OmegaConf.update(node, key.removeprefix("algo."), OmegaConf.create({"v": value}).v if value else None)
-    algo = to_typed(node, AlgoConfig, "algo")
+        overrides[key.removeprefix("algo.")] = OmegaConf.create({"v": value}).v if value else None  # YAML value
+    algo = load_algo(num_envs=env.num_envs, num_steps_per_env=steps_per_env, **overrides)
     cfg = TrainConfig(task=env.task, physics=env.physics, method=MethodConfig(), algo=algo, seed=seed)
     henv = HierarchicalEnv(env, cfg.method, algo.reward)
-    runner = HierarchicalRunner(henv, cfg)
+    perf = _PerfScalars()
+    runner = HierarchicalRunner(henv, cfg, writer=perf)
     quiet = lambda line: None  # noqa: E731
     runner.learn(1, progress=quiet)  # warm-up
     rows = []
@@ -92,7 +103,8 @@ def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, see
         t_c = time.perf_counter() - t0
         t_a = env.bare_physx_seconds(steps_per_env, seed=100 + it)
         henv.reset()
-        rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c))
+        rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c, bare_s=t_a,
+                         collect_s=perf.last["Perf/collection_time"], update_s=perf.last["Perf/learning_time"]))
     return rows
 
 
@@ -142,7 +154,9 @@ def main() -> None:
     if not args.no_train:
         train = train_vs_bare(env, args.train_iterations, args.steps_per_env, algo_overrides=args.algo)
         for r, row in enumerate(train):
-            print(f"iteration {r}: training loop {row['train']:,.0f} env-steps/s ({row['train_ratio']:.2f} of bare)")
+            print(f"iteration {r}: training loop {row['train']:,.0f} env-steps/s ({row['train_ratio']:.2f} of bare): "
+                  f"collection {row['collect_s']:.2f} s + update {row['update_s']:.2f} s, bare PhysX "
+                  f"{row['bare_s']:.2f} s for the same steps")
     env.close()
 
     med = {k: statistics.median(row[k] for row in rows) for k in rows[0]}
@@ -153,13 +167,17 @@ def main() -> None:
     print(f"(b) vectorized env    {med['env']:>9,.0f} env-steps/s   {med['env_ratio']:.2f} of (a)")
     if "train" in med:
         print(f"(c) training loop     {med['train']:>9,.0f} env-steps/s   {med['train_ratio']:.2f} of (a)")
+        print(f"    per iteration: collection {med['collect_s']:.2f} s ({med['bare_s'] / med['collect_s']:.2f} of "
+              f"(a)), update {med['update_s']:.2f} s ({med['update_s'] / med['bare_s']:.1f}x the bare physics)")
     print(f"resident memory       {med['mem']:>9.1f} MiB per env (all processes)")
 
     result = dict(task=task.name, num_envs=e, workers=w, substeps=physics.sim_substeps,
                   physx_steps_per_s=round(med["physx"]), env_steps_per_s=round(med["env"]),
                   env_ratio=round(med["env_ratio"], 3), mem_mib_per_env=round(med["mem"], 2))
     if "train" in med:
-        result.update(train_steps_per_s=round(med["train"]), train_ratio=round(med["train_ratio"], 3))
+        result.update(train_steps_per_s=round(med["train"]), train_ratio=round(med["train_ratio"], 3),
+                      collect_ratio=round(med["bare_s"] / med["collect_s"], 3),
+                      update_over_physx=round(med["update_s"] / med["bare_s"], 2))
 
     if not args.no_scaling:
         print("\nscaling in E (vectorized env, random commands):")

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from tihdp.config import ConfigError, TaskConfig, load_physics, load_task, to_typed
+from tihdp.config import ConfigError, TaskConfig, load_algo, load_physics, load_task, to_typed
 from tihdp.config.load import shipped_tasks
+from tihdp.paths import config_dir
 
 
 def test_shipped_scenarios_validate():
@@ -90,3 +91,19 @@ def test_scenario_file_anywhere(tmp_path):
 def test_unknown_shipped_name():
     with pytest.raises(ConfigError, match=r"^task: unknown scenario 'nope'; shipped: .*tiny"):
         load_task("nope")
+
+
+def test_load_algo_is_the_shipped_file_with_overrides():
+    shipped = OmegaConf.load(config_dir() / "algo" / "mappo.yaml")
+    algo = load_algo(num_envs=8, **{"lo.ppo.num_learning_epochs": 2})
+    assert algo.num_envs == 8 and algo.lo.ppo.num_learning_epochs == 2
+    assert algo.hi.ppo.num_learning_epochs == shipped.hi.ppo.num_learning_epochs
+    assert algo.reward.approach == shipped.reward.approach
+    assert list(algo.hi.network.hidden_dims) == list(shipped.hi.network.hidden_dims)
+
+
+def test_load_algo_errors_name_the_field():
+    with pytest.raises(ConfigError, match=r"^algo\.hi\.ppo\.clip_param: must be > 0"):
+        load_algo(**{"hi.ppo.clip_param": 0.0})
+    with pytest.raises(ConfigError, match="unknown algo config 'fast'; shipped: mappo"):
+        load_algo("fast")

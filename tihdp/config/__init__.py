@@ -1,6 +1,6 @@
 """Config schemas (one dataclass per Hydra group) and their validation."""
 
-from tihdp.config.load import load_physics, load_task
+from tihdp.config.load import load_algo, load_physics, load_task
 from tihdp.config.schema import (
     EvalConfig,
     PhysicsConfig,
@@ -17,6 +17,7 @@ __all__ = [
     "RandomPolicyConfig",
     "ScriptedPolicyConfig",
     "TaskConfig",
+    "load_algo",
     "load_physics",
     "load_task",
     "to_typed",

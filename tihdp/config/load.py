@@ -6,7 +6,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from tihdp.config.schema import PhysicsConfig, TaskConfig
+from tihdp.config.schema import AlgoConfig, PhysicsConfig, TaskConfig
 from tihdp.config.validate import ConfigError, to_typed
 from tihdp.paths import config_dir, task_dir
 
@@ -44,12 +44,27 @@ def load_task(name_or_path: str | Path = "paper_2L1M1H_3R", **overrides) -> Task
     return to_typed(node, TaskConfig, "task")
 
 
-def load_physics(name_or_path: str | Path = "default", **overrides) -> PhysicsConfig:
-    """Load a physics file by shipped name (``conf/physics/<name>.yaml``) or path, then validate it."""
+def _load_group(group: str, name_or_path: str | Path, schema, overrides: dict):
     path = Path(name_or_path)
     if not path.suffix:
-        path = config_dir() / "physics" / f"{name_or_path}.yaml"
-    node = _yaml(path, "physics")
+        path = config_dir() / group / f"{name_or_path}.yaml"
+        if not path.exists():
+            shipped = sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))
+            raise ConfigError(group, f"unknown {group} config {name_or_path!r}; shipped: {', '.join(shipped)}")
+    node = _yaml(path, group)
     for key, value in overrides.items():
         OmegaConf.update(node, key, value, force_add=True)
-    return to_typed(node, PhysicsConfig, "physics")
+    return to_typed(node, schema, group)
+
+
+def load_physics(name_or_path: str | Path = "default", **overrides) -> PhysicsConfig:
+    """Load a physics file by shipped name (``conf/physics/<name>.yaml``) or path, then validate it."""
+    return _load_group("physics", name_or_path, PhysicsConfig, overrides)
+
+
+def load_algo(name_or_path: str | Path = "mappo", **overrides) -> AlgoConfig:
+    """Load the learner's settings by shipped name (``conf/algo/<name>.yaml``) or path, then validate them.
+
+    ``load_algo(num_envs=8, **{"lo.ppo.num_learning_epochs": 2})`` is ``tihdp-train algo.num_envs=8 ...``.
+    """
+    return _load_group("algo", name_or_path, AlgoConfig, overrides)

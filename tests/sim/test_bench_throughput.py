@@ -1,0 +1,24 @@
+"""scripts/bench_throughput.py runs end to end and ends with its JSON line (the figures themselves are measured
+by running it, not here)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "bench_throughput.py"
+
+
+def test_benchmark_prints_its_figures_as_json():
+    out = subprocess.run([sys.executable, str(SCRIPT), "--task", "tiny", "--num-envs", "2", "--workers", "2",
+                          "--steps", "5", "--rounds", "1", "--train-iterations", "1", "--steps-per-env", "4",
+                          "--no-scaling"], capture_output=True, text=True, timeout=300, check=True).stdout
+    result = json.loads(out.strip().splitlines()[-1])
+    assert result["num_envs"] == 2 and result["workers"] == 2
+    for key in ("physx_steps_per_s", "env_steps_per_s", "train_steps_per_s"):
+        assert result[key] > 0
+    # (c)'s parts: the collection is slower than the bare physics of the same steps, and the update takes time
+    assert 0 < result["collect_ratio"] < 1 and result["update_over_physx"] > 0
+    assert "per iteration: collection" in out
