@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from mcap.records import Attachment, Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from tihdp.logs.reader import _TRUNCATION_ERRORS, _iter_records, _seeking_reader
+from tihdp.logs.reader import _TRUNCATION_ERRORS, _linear_records, _seeking_reader
 
 
 @dataclass
@@ -88,12 +88,8 @@ def _linear(f, out: McapSummary) -> McapSummary:
     channels: dict[int, Channel] = {}
     counts: Counter = Counter()
     times: list[int] = []
-    for record in _iter_records(f):
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Message):
+    for record in _linear_records(f, schemas, channels):
+        if isinstance(record, Message):
             counts[record.channel_id] += 1
             times.append(record.log_time)
     out.messages = sum(counts.values())

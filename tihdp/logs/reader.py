@@ -104,12 +104,8 @@ def _iter_messages(
             return
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
-        for record in _iter_records(f):
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
+        for record in _linear_records(f, schemas, channels):
+            if isinstance(record, Message):
                 channel = channels.get(record.channel_id)
                 if channel is None:
                     raise McapError(f"{os.fspath(path)}: message on channel {record.channel_id} before its channel")
@@ -124,6 +120,17 @@ def _iter_records(f: IO[bytes]) -> Iterator[Any]:
         yield from StreamReader(f).records
     except _TRUNCATION_ERRORS:
         return
+
+
+def _linear_records(f: IO[bytes], schemas: dict[int, Schema], channels: dict[int, Channel]) -> Iterator[Any]:
+    """Every record of ``f`` front to back (:func:`_iter_records`), filing each schema and channel by id into
+    ``schemas`` and ``channels`` before it is yielded."""
+    for record in _iter_records(f):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        yield record
 
 
 def _seeking_reader(f: IO[bytes]) -> SeekingReader | None:
