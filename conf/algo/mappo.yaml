@@ -3,6 +3,7 @@
 num_envs: 64              # parallel scenario copies (robots are flattened into the batch: 64 x N agents)
 num_workers: 0            # simulation processes; 0 = one per core
 num_steps_per_env: 64     # rollout length per PPO update
+update_threads: 0         # torch threads of the updates; 0 = 1 or one per core, whichever was faster lately
 max_iterations: 500       # PPO updates
 save_interval: 50         # iterations between checkpoints
 hi:                       # task-allocation policy pi_hi

@@ -25,6 +25,42 @@ from tihdp.learn.models import build_ppo
 CHECKPOINT_VERSION = 1
 
 
+class UpdateThreads:
+    """How many torch threads the PPO updates get: fixed, or (``fixed=0``) 1 or ``cores``, whichever was faster.
+
+    The simulation workers wait during the updates, so on an idle machine the updates can use every core (about
+    1.6x on two). When another process keeps a core busy, a multi-threaded update waits at every op for its
+    descheduled thread and takes 10-20x longer (docs/performance.md), while one thread barely slows down. So
+    each count keeps the time of its latest update; the faster one is used, and the other is re-timed every
+    ``probe_every`` iterations, so a machine that becomes busy (or idle again) is followed within one update
+    (or ``probe_every``). The count changes only the speed: the updates are bit-identical with 1 and 2 threads
+    (tests/learn/test_runner.py).
+    """
+
+    def __init__(self, fixed: int, cores: int, probe_every: int = 20):
+        self.fixed, self.cores, self.probe_every = fixed, max(cores, 1), probe_every
+        self.latest: dict[int, float] = {}
+        self.count = 0
+
+    def choose(self) -> int:
+        """The thread count for the next update."""
+        if self.fixed:
+            return self.fixed
+        candidates = sorted({1, self.cores})
+        self.count += 1
+        untimed = [c for c in candidates if c not in self.latest]
+        if untimed:
+            return untimed[-1]
+        best = min(candidates, key=self.latest.__getitem__)
+        if self.count % self.probe_every == 0:  # re-time the other one
+            return next(c for c in candidates if c != best) if len(candidates) > 1 else best
+        return best
+
+    def record(self, threads: int, seconds: float) -> None:
+        """The time an update took with ``threads`` threads."""
+        self.latest[threads] = seconds
+
+
 class HierarchicalRunner:
     """Trains both TIHDP layers with MAPPO on a :class:`HierarchicalEnv`.
 
@@ -52,6 +88,7 @@ class HierarchicalRunner:
         self.returns = deque(maxlen=200)
         self.tcr = deque(maxlen=200)
         self._episode_return = torch.zeros(henv.env.num_envs)
+        self.update_threads = UpdateThreads(algo.update_threads, os.cpu_count() or 1)
 
     # ---------------------------------------------------------------- the loop
     def _collect(self, obs_hi):
@@ -98,12 +135,13 @@ class HierarchicalRunner:
             with torch.inference_mode():
                 obs_hi, logs = self._collect(obs_hi)
             t1 = time.perf_counter()
-            # the simulation workers idle during the update: let it use every core, then give them back
-            threads = torch.get_num_threads()
-            torch.set_num_threads(os.cpu_count() or 1)
+            # the simulation workers idle during the update: it may use more cores, then gives them back
+            threads, update_threads = torch.get_num_threads(), self.update_threads.choose()
+            torch.set_num_threads(update_threads)
             loss_hi, loss_lo = self.alg_hi.update(), self.alg_lo.update()
             torch.set_num_threads(threads)
             t2 = time.perf_counter()
+            self.update_threads.record(update_threads, t2 - t1)
             self.iteration += 1
             self.env_steps += steps_per_it
             fps = steps_per_it / (t2 - t0)
@@ -111,6 +149,7 @@ class HierarchicalRunner:
             tcr = statistics.fmean(self.tcr) if self.tcr else float("nan")
             scalars = {**logs, "Train/mean_episode_return": mean_return, "Train/tcr": tcr,
                        "Perf/env_steps_per_s": fps, "Perf/collection_time": t1 - t0, "Perf/learning_time": t2 - t1,
+                       "Perf/update_threads": update_threads,
                        "Perf/env_steps": self.env_steps, "Loss/hi_learning_rate": self.alg_hi.learning_rate,
                        "Loss/lo_learning_rate": self.alg_lo.learning_rate,
                        **{f"Loss/hi_{k}": v for k, v in loss_hi.items()},
