@@ -74,6 +74,7 @@ def test_aggregate_groups_by_task_method_and_seed(tmp_path):
     lines = md.splitlines()
     assert lines[0] == "| scenario | two-layer global | two-layer local | TIHDP w/ com |"
     assert lines[2].startswith("| paper_2L1M1H_3R | — | 0.250 [0.250, 0.250] / 0.000 [0.000, 0.000] (n=4, 1 seed) |")
+    assert lines[2].endswith("(n=8, 2 seeds: 0.500 / 0.750) |")  # TIHDP's cell: each seed's mean TCR
     assert lines[3] == "| *paper* | *0.638 / 0.180* | *0.737 / 0.281* | *0.815 / 0.500* |"
     assert lines[4].startswith("| paper_3L1M1H_3R | — | — | — |")
     rows = csv_text(list(cells.values()), unsupported).splitlines()

@@ -47,7 +47,7 @@ def markdown(cells: list[Cell], unsupported: list[dict] = (), paper: bool = Fals
             c = index.get((task, m))
             row.append("—" if c is None else f"{_fmt(c.tcr_mean)} [{_fmt(c.tcr_ci[0])}, {_fmt(c.tcr_ci[1])}] / "
                        f"{_fmt(c.ftcr_mean)} [{_fmt(c.ftcr_ci[0])}, {_fmt(c.ftcr_ci[1])}] "
-                       f"(n={c.episodes}, {c.seeds} seed{'s' if c.seeds != 1 else ''})")
+                       f"(n={c.episodes}, {_seeds(c)})")
         lines.append(f"| {task} | " + " | ".join(row) + " |")
         if paper and task in PAPER_TABLE3:
             ref = PAPER_TABLE3[task]
@@ -55,8 +55,15 @@ def markdown(cells: list[Cell], unsupported: list[dict] = (), paper: bool = Fals
             lines.append("| *paper* | " + " | ".join(f"*{c}*" for c in cols) + " |")
     lines.append("")
     lines.append("Cells: mean TCR [95 % CI] / mean FTCR [95 % CI], two-level bootstrap over training seeds and "
-                 "episodes." + (" Italic rows: the paper's Table III." if paper else ""))
+                 "episodes; with several seeds, each seed's mean TCR in seed order." +
+                 (" Italic rows: the paper's Table III." if paper else ""))
     return "\n".join(lines) + "\n"
+
+
+def _seeds(c: Cell) -> str:
+    if c.seeds == 1:
+        return "1 seed"
+    return f"{c.seeds} seeds: " + " / ".join(_fmt(t) for t in c.seed_tcr)
 
 
 CSV_FIELDS = ("task", "method", "tcr_mean", "tcr_ci_low", "tcr_ci_high", "ftcr_mean", "ftcr_ci_low",
