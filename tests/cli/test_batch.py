@@ -53,6 +53,18 @@ def test_suites_compose_their_sweeps():
     assert train.seed.split(",") == ["0", "1", "2"]
 
 
+def test_table3_suite_evaluates_every_shipped_policy():
+    from tihdp.pretrained import available, resolve
+
+    listed = composed("eval", ["suite=table3"]).hydra.sweeper.params.checkpoint.split(",")
+    assert sorted(listed) == available()  # a newly shipped seed is in the suite, and the suite names no other
+    for name in listed:
+        _, method, seed = name.split("/")
+        provenance = json.loads((resolve(name).parent / "provenance.json").read_text())
+        assert (provenance["method"], f"seed{provenance['seed']}") == (method, seed)
+        assert provenance["task"] == "paper_2L1M1H_3R" and provenance["iteration"] == 450
+
+
 def cli(module, args, cwd, timeout=300):
     exe = shutil.which(f"tihdp-{module}")
     cmd = [exe] if exe else [sys.executable, "-m", f"tihdp.cli.{module}"]
