@@ -13,4 +13,4 @@ hydra:
   sweeper:
     params:
       task: paper_2L1M1H_3R,paper_3L1M1H_3R,paper_3L2M1H_3R,paper_3L2M1H_4R
-      checkpoint: pretrained/tihdp/seed0,pretrained/tihdp/seed1,pretrained/tihdp/seed2,pretrained/tihdp_nocom/seed0,pretrained/tihdp_nocom/seed1,pretrained/two_layer_local/seed0,pretrained/two_layer_local/seed1,pretrained/two_layer_local/seed2,pretrained/two_layer_global/seed0,pretrained/two_layer_global/seed1,pretrained/two_layer_global/seed2
+      checkpoint: pretrained/tihdp/seed0,pretrained/tihdp/seed1,pretrained/tihdp/seed2,pretrained/tihdp_nocom/seed0,pretrained/tihdp_nocom/seed1,pretrained/tihdp_nocom/seed2,pretrained/two_layer_local/seed0,pretrained/two_layer_local/seed1,pretrained/two_layer_local/seed2,pretrained/two_layer_global/seed0,pretrained/two_layer_global/seed1,pretrained/two_layer_global/seed2
