@@ -24,7 +24,7 @@ def test_fixed_count_is_kept():
 
 def test_auto_times_both_then_follows_the_faster():
     threads = UpdateThreads(fixed=0, cores=2, probe_every=5)
-    first, second = threads.choose(), None
+    first = threads.choose()
     threads.record(first, 1.0)  # the multi-threaded update first
     second = threads.choose()
     assert (first, second) == (2, 1)

@@ -268,8 +268,8 @@ class AlgoConfig:
     num_workers: int = _f(0, "simulation processes; 0 = one per core", ge=0)
     num_steps_per_env: int = _f(64, "rollout length per update", ge=1)
     update_threads: int = _f(0, "torch threads of the PPO updates; 0 = whichever of 1 and one per core was faster "
-                                "lately (re-timed every iteration; a busy machine makes the multi-threaded update "
-                                "10x slower)", ge=0)
+                                "lately (the other re-timed every 20 iterations; a busy machine makes the "
+                                "multi-threaded update 10x slower)", ge=0)
     max_iterations: int = _f(500, "PPO updates", ge=1)
     save_interval: int = _f(50, "iterations between checkpoints", ge=1)
     hi: LayerConfig = field(default_factory=_hi_layer)
