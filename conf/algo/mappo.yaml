@@ -22,3 +22,4 @@ reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1
   nearest: 10.0           # min(0, r_nearest) in eq 8
   approach: 0.1           # e_i in eq 8
   near_distance: 0.5      # E in eq 9 (m)
+  delivery: 0.0           # +bonus when an object enters its goal, - when it leaves (not in the paper; 0 = eqs 7-8)

@@ -301,6 +301,13 @@ def test_team_reward_is_the_hand_summed_eq1_for_every_robot():
     torch.testing.assert_close(team_reward(r), expected)
 
 
+def test_team_delivery_term_counts_objects_entering_minus_leaving():
+    s = make_state([[0, 0, 0], [1, 0, 0]], [[0, 0], [1, 1], [2, 2]], delivered=[True, True, False])
+    before = t([[False, False, True]], torch.bool)  # two entered, one left
+    torch.testing.assert_close(team_reward(s, prev_delivered=before, delivery=3.0), t([[3.0, 3.0]]))
+    torch.testing.assert_close(team_reward(s, prev_delivered=before, delivery=0.0), t([[0.0, 0.0]]))
+
+
 def test_allocation_imports_neither_learn_nor_the_simulator():
     code = ("import sys, tihdp.allocation; bad = [m for m in sys.modules if m.startswith(('tihdp.learn', 'sapien',"
             " 'mani_skill', 'tihdp.sim.vec', 'tihdp.sim.task'))]; assert not bad, bad")

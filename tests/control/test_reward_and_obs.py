@@ -57,3 +57,21 @@ def test_o_lo_is_ego_centric():
     assert r0[16] == 1.0  # a mate exists
     torch.testing.assert_close(r0[17:19], torch.tensor([1.0, 0.0]), atol=1e-6, rtol=0)  # target ahead
     torch.testing.assert_close(r0[19:21], torch.tensor([1.0, 1.0]), atol=1e-6, rtol=0)  # goal ahead-left
+
+
+def test_delivery_term_pays_l_star_entering_and_charges_the_nearest_leaving():
+    # robot 0 targets object 0, which entered its goal this step; robot 1's nearest object (1) left its goal;
+    # robot 2 targets object 1 too but has no target flag (nothing to pay for entering)
+    s = state(robot_pose=[[0, 0, 0], [5, 0, 0], [9, 9, 0]], robot_vel=[[0, 0, 0]] * 3,
+              object_pos=[[1, 0], [5.5, 0]], object_vel=[[0, 0], [0, 0]], goal_pos=[[1, 0.05], [5.5, 0.5]])
+    s.delivered[:] = torch.tensor([[True, False]])
+    before = torch.tensor([[False, True]])
+    scales = ControlRewardScales(progress=10.0, nearest=10.0, approach=0.0, delivery=5.0)
+    terms = robot_control_reward(s, torch.tensor([[0, 0, 1]]), torch.tensor([[True, True, False]]), scales, before)
+    # robot 0: its target entered -> +5; its nearest object (0) did not leave. robot 1: target 0 entered -> +5, nearest
+    # object 1 left -> -5. robot 2: no target, nearest object 1 (9.66 m against 12.04 m) left -> -5
+    torch.testing.assert_close(terms["delivery"], torch.tensor([[5.0, 0.0, -5.0]]))
+    torch.testing.assert_close(terms["total"], terms["progress"] + terms["nearest"] + terms["delivery"])
+    # the paper's eq 8 (delivery 0) has no such term and needs no previous state
+    assert "delivery" not in robot_control_reward(s, torch.tensor([[0, 0, 1]]), torch.tensor([[True] * 3]),
+                                                  ControlRewardScales())

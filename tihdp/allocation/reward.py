@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import torch
 
-from tihdp.sim.state import object_progress_reward
+from tihdp.sim.state import delivery_change, object_progress_reward
 
 
-def team_reward(state, scale: float = 1.0) -> torch.Tensor:
-    """r_hi_i = scale * sum_l r_l, with r_l of eq (1), for every robot i.
+def team_reward(state, scale: float = 1.0, prev_delivered: torch.Tensor | None = None,
+                delivery: float = 0.0) -> torch.Tensor:
+    """r_hi_i = scale * sum_l r_l, with r_l of eq (1), for every robot i; optionally plus a delivery term.
 
     Eq (7) sums over all M objects as written: delivered and heavy objects are included (a delivered object at rest
     contributes 0; one pushed off its goal is penalised, the same as any other object moving away).
@@ -16,11 +17,17 @@ def team_reward(state, scale: float = 1.0) -> torch.Tensor:
     Args:
         state: A :class:`~tihdp.sim.state.TransportState` after the step.
         scale: Multiplier of the sum (1 is the paper's eq (7)).
+        prev_delivered: ``delivered`` before the step, Shape: (B, M); needed when ``delivery`` is not 0.
+        delivery: Added once for each object that entered its goal during the step, subtracted for each that left
+            it (not in the paper; 0 keeps eq (7) as written).
 
     Returns:
         Shape: (B, N); every robot of an env gets the same value.
     """
     r_obj = object_progress_reward(state.object_vel, state.object_pos, state.goal_pos)  # (B, M), eq (1)
     b, n = state.robot_pose.shape[:2]
+    total = scale * r_obj.sum(-1, keepdim=True)
+    if delivery:
+        total = total + delivery * delivery_change(prev_delivered, state.delivered).sum(-1, keepdim=True)
     # Same value for all robots at the same time (eq 7): a cooperative, team-level objective
-    return (scale * r_obj.sum(-1, keepdim=True)).expand(b, n).contiguous()
+    return total.expand(b, n).contiguous()

@@ -258,6 +258,9 @@ class RewardConfig:
     nearest: float = _f(10.0, "scale of min(0, r_nearest) in eq 8", ge=0.0)
     approach: float = _f(0.1, "scale of e_i in eq 8 (eq 9)", ge=0.0)
     near_distance: float = _f(0.5, "E of eq 9 (m)", gt=0.0)
+    delivery: float = _f(0.0, "bonus when an object enters its goal, minus when it leaves, added to eq 7 (every "
+                         "object) and eq 8 (l* entering, the nearest object leaving); not in the paper: 0 = its "
+                         "eqs", ge=0.0)
 
 
 @dataclass

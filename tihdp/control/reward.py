@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
-from tihdp.sim.state import object_progress_reward
+from tihdp.sim.state import delivery_change, object_progress_reward
 
 
 @dataclass
@@ -27,16 +27,21 @@ class ControlRewardScales:
     """Scale of e_i, the approach bonus."""
     near_distance: float = 0.5
     """E (m): within this distance of its target a robot earns e_i whatever its velocity."""
+    delivery: float = 0.0
+    """Bonus when l* enters its goal, minus when the nearest object leaves its goal (not in the paper: 0 = eq 8)."""
 
 
 def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
-                         scales: ControlRewardScales) -> dict[str, torch.Tensor]:
+                         scales: ControlRewardScales, prev_delivered: torch.Tensor | None = None
+                         ) -> dict[str, torch.Tensor]:
     """Eq (8)-(9) terms for every robot, already scaled. Each Shape: (B, N); ``"total"`` is their sum.
 
     Args:
         state: A :class:`~tihdp.sim.state.TransportState` after the step.
         target: l* per robot. Shape: (B, N) long.
         has_target: Whether l* exists (some object untransported). Shape: (B, N) bool.
+        prev_delivered: ``delivered`` before the step, Shape: (B, M); needed when ``scales.delivery`` is not 0
+            (the ``"delivery"`` term is only returned then).
     """
     r_obj = object_progress_reward(state.object_vel, state.object_pos, state.goal_pos)  # (B, M) eq (1)
     pos, vel = state.robot_pose[..., :2], state.robot_vel[..., :2]
@@ -51,5 +56,10 @@ def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
         "nearest": scales.nearest * r_nearest,
         "approach": scales.approach * (e & has_target).float(),
     }
-    terms["total"] = terms["progress"] + terms["nearest"] + terms["approach"]
+    if scales.delivery:
+        change = delivery_change(prev_delivered, state.delivered)  # (B, M): +1 entered, -1 left
+        entered = torch.gather(change, 1, target).clamp(min=0.0) * has_target
+        left = torch.gather(change, 1, nearest).clamp(max=0.0)
+        terms["delivery"] = scales.delivery * (entered + left)
+    terms["total"] = sum(terms.values())
     return terms

@@ -125,7 +125,8 @@ class HierarchicalEnv(Hierarchy):
         self.env = env
         self.reward_cfg = reward
         self.lo_scales = ControlRewardScales(progress=reward.progress, nearest=reward.nearest,
-                                             approach=reward.approach, near_distance=reward.near_distance)
+                                             approach=reward.approach, near_distance=reward.near_distance,
+                                             delivery=reward.delivery)
         self.reset()
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
@@ -152,8 +153,10 @@ class HierarchicalEnv(Hierarchy):
         """
         commands = self.commands(lo_actions)
         out = self.env.step(commands)
-        r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress)  # eq 7, the same for every robot
-        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales)  # eqs 8-9
+        before = self.state.delivered
+        r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress, prev_delivered=before,
+                           delivery=self.reward_cfg.delivery)  # eq 7, the same for every robot
+        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before)  # eqs 8-9
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()

@@ -77,6 +77,11 @@ def task_completion(delivered_now: torch.Tensor, object_class: torch.Tensor) -> 
     return torch.where(count > 0, done / count.clamp(min=1), torch.ones_like(done, dtype=torch.float32)).float()
 
 
+def delivery_change(prev_delivered: torch.Tensor, delivered_now: torch.Tensor) -> torch.Tensor:
+    """+1 where an object entered its goal during the step, -1 where it left it, else 0. Shape: (num_envs, M)."""
+    return delivered_now.float() - prev_delivered.float()
+
+
 def object_progress_reward(object_vel: torch.Tensor, object_pos: torch.Tensor, goal_pos: torch.Tensor) -> torch.Tensor:
     """Eq. (1): each object's velocity component towards its goal, r_l = z_dot . (z* - z) / ||z* - z|| (m/s).
 
