@@ -4,8 +4,8 @@
 #   tihdp-eval -m suite=table3                        # sequential; add hydra/launcher=parallel for 2 jobs at once
 #   tihdp-report runs/eval-multirun/<time> --paper    # the table (markdown, CSV, JSON) beside the paper's numbers
 # two_layer_global runs only on the N and M it was trained on: its other cells are written as unsupported ("—").
-# Any key can still be overridden, e.g. `episodes=8` for a quick check, or `hydra.sweeper.params.checkpoint=...`
-# to evaluate your own runs (run dirs or model files, comma-separated).
+# Any key can still be overridden, e.g. `episodes=8` for a quick check, or `checkpoint=<run>,<run>` to evaluate your
+# own runs (run dirs or model files, comma-separated; a sweep on the command line replaces the suite's list).
 episodes: 128
 seed: 0
 skip_unsupported: true

@@ -189,6 +189,22 @@ def test_mlp_model_builds_from_class_name(class_name, cfg, num_actions):
     torch.testing.assert_close(torch.jit.script(model.as_jit())(obs["policy"]), deterministic)
 
 
+def test_bernoulli_init_p_sets_each_bits_initial_probability():
+    torch.manual_seed(0)
+    obs = _obs(4000)
+    init_p = [0.5, 0.5, 0.5, 0.1, 0.2]
+    model = MLPModel(obs, OBS_GROUPS, "actor", 5, hidden_dims=[16],
+                     distribution_cfg={"class_name": BERNOULLI, "init_p": init_p})
+    bits = model(obs, stochastic_output=True)
+    # the logit layer's weights are shrunk, so p stays within ~0.01 of init_p for every observation
+    torch.testing.assert_close(torch.sigmoid(model.distribution._logits).mean(0), torch.tensor(init_p), atol=0.01, rtol=0)
+    torch.testing.assert_close(bits.mean(0), torch.tensor(init_p), atol=0.03, rtol=0)  # 4000 samples: 3 sigma < 0.025
+    assert model(obs)[:, 3:].sum() == 0  # p < 0.5: the deterministic alpha and beta start at 0
+    with pytest.raises(ValueError, match="init_p: 5 probabilities in \\(0, 1\\)"):
+        MLPModel(obs, OBS_GROUPS, "actor", 5, hidden_dims=[16],
+                 distribution_cfg={"class_name": BERNOULLI, "init_p": [0.5, 0.5, 0.5, 0.0, 1.0]})
+
+
 @pytest.mark.parametrize(
     ("model_class", "class_name", "cfg", "num_actions"),
     [(MLPModel, CATEGORICAL, {"num_categories": 9}, 1), (RNNModel, BERNOULLI, {}, 5)],

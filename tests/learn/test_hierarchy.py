@@ -145,3 +145,15 @@ def test_same_seed_same_training():
         env.close()
     for a, b in zip(*weights, strict=True):
         assert torch.equal(a, b)
+
+
+def test_signal_init_p_biases_only_alpha_and_beta_of_the_priority_allocation():
+    from tihdp.config.validate import to_typed
+    from tihdp.learn.hierarchy import hi_init_p
+
+    assert hi_init_p(MethodConfig(), 3) is None  # 0.5: rsl-rl's unbiased start, as before the field existed
+    assert hi_init_p(MethodConfig(signal_init_p=0.1), 3) == [0.5, 0.5, 0.5, 0.1, 0.1]
+    assert hi_init_p(MethodConfig(name="two_layer_local", allocation="local", communicate=False,
+                                  signal_init_p=0.1), 3) is None
+    with pytest.raises(ConfigError, match=r"^method.signal_init_p: must be in \(0, 1\)"):
+        to_typed({"signal_init_p": 1.0}, MethodConfig, "method")

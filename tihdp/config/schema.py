@@ -199,10 +199,14 @@ class MethodConfig:
                          choices=ALLOCATIONS)
     communicate: bool = _f(True, "request/response signals of eqs 2-3 (priority allocation only)")
     k_phi: float = _f(0.1, "k_phi of eq 4 (Table II: 0.1)", gt=0.0)
+    signal_init_p: float = _f(0.5, "probability of alpha = 1 and of beta = 1 of an untrained pi_hi (priority "
+                              "allocation; 0.5: no bias, the paper does not say)", gt=0.0)
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
             return [("k_phi", "must be in (0, 1]")]
+        if self.signal_init_p >= 1.0:
+            return [("signal_init_p", "must be in (0, 1)")]
         if self.allocation != "priority" and self.communicate:
             return [("communicate", f"only the priority allocation communicates; set false for {self.allocation}")]
         return []

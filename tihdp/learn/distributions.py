@@ -134,16 +134,22 @@ class BernoulliDistribution(Distribution):
     ``[:K]`` are the priority commands (bit 1 -> c = +1, bit 0 -> c = -1), bit ``K`` is alpha, bit ``K + 1`` is beta.
     """
 
-    def __init__(self, output_dim: int, init_logit_scale: float | None = 0.01) -> None:
+    def __init__(self, output_dim: int, init_logit_scale: float | None = 0.01,
+                 init_p: list[float] | None = None) -> None:
         """Initialise the distribution.
 
         Args:
             output_dim: Number of bits (``env.num_actions``; K + 2 for pi_hi).
             init_logit_scale: Scale applied to the output layer's initial weights (bias zeroed) so every bit starts
                 near p = 0.5; None keeps rsl-rl's default initialisation.
+            init_p: Each bit's initial p(bit = 1), one per bit in (0, 1): the output bias starts at logit(p)
+                instead of 0 (used with ``init_logit_scale``). None: 0.5 for every bit.
         """
         super().__init__(output_dim)
+        if init_p is not None and (len(init_p) != output_dim or not all(0.0 < p < 1.0 for p in init_p)):
+            raise ValueError(f"init_p: {output_dim} probabilities in (0, 1) expected, got {list(init_p)}")
         self.init_logit_scale = init_logit_scale
+        self.init_p = None if init_p is None else [float(p) for p in init_p]
         self._logits: torch.Tensor | None = None
         """Logits of p(bit = 1). Shape: (..., output_dim)"""
 
@@ -205,12 +211,14 @@ class BernoulliDistribution(Distribution):
         return (p_old * log_ratio_one + (1.0 - p_old) * log_ratio_zero).sum(dim=-1)
 
     def init_mlp_weights(self, mlp: nn.Module) -> None:
-        """Shrink the logit layer so every bit starts near p = 0.5."""
+        """Shrink the logit layer so every bit starts near p = 0.5, or near ``init_p``."""
         if self.init_logit_scale is not None:
             layer = _last_linear(mlp)
             with torch.no_grad():
                 layer.weight.mul_(self.init_logit_scale)
                 layer.bias.zero_()
+                if self.init_p is not None:
+                    layer.bias.copy_(torch.logit(torch.tensor(self.init_p, dtype=layer.bias.dtype)))
 
 
 def split_high_level_action(bits: torch.Tensor, num_commands: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

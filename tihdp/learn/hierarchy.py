@@ -42,6 +42,16 @@ def hi_action_dim(method: MethodConfig, k: int) -> tuple[int, str]:
     return 1, "categorical"
 
 
+def hi_init_p(method: MethodConfig, k: int) -> list[float] | None:
+    """Initial p(bit = 1) of pi_hi's bits: 0.5 for the K commands, ``signal_init_p`` for alpha and beta.
+
+    None (every bit 0.5) unless the priority allocation sets another ``signal_init_p``.
+    """
+    if method.allocation != "priority" or method.signal_init_p == 0.5:
+        return None
+    return [0.5] * k + [method.signal_init_p] * 2
+
+
 def hi_num_choices(method: MethodConfig, k: int, num_objects: int) -> int:
     """Categories of the baselines' pick: K nearest (local) or all M objects (global)."""
     return k if method.allocation == "local" else num_objects

@@ -15,12 +15,15 @@ CATEGORICAL = "tihdp.learn.distributions:CategoricalDistribution"
 BERNOULLI = "tihdp.learn.distributions:BernoulliDistribution"
 
 
-def model_cfgs(layer: LayerConfig, distribution: str, num_categories: int | None) -> tuple[dict, dict]:
+def model_cfgs(layer: LayerConfig, distribution: str, num_categories: int | None,
+               init_p: list[float] | None = None) -> tuple[dict, dict]:
     """rsl-rl ``actor`` and ``critic`` model configs: an MLP (with an LSTM in front when ``recurrent``) and the
-    discrete distribution of the layer's actions."""
+    discrete distribution of the layer's actions (``init_p``: the Bernoulli bits' initial probabilities)."""
     net = layer.network
     dist = {"class_name": BERNOULLI} if distribution == "bernoulli" else {
         "class_name": CATEGORICAL, "num_categories": num_categories}
+    if init_p is not None:
+        dist["init_p"] = list(init_p)
     actor = {"class_name": "RNNModel" if net.recurrent else "MLPModel", "hidden_dims": list(net.hidden_dims),
              "activation": net.activation, "obs_normalization": net.obs_normalization, "distribution_cfg": dist}
     if net.recurrent:
@@ -31,7 +34,8 @@ def model_cfgs(layer: LayerConfig, distribution: str, num_categories: int | None
 
 
 def build_ppo(obs: TensorDict, prefix: str, num_agents: int, num_actions: int, layer: LayerConfig,
-              distribution: str, num_categories: int | None, num_steps_per_env: int, device: str) -> PPO:
+              distribution: str, num_categories: int | None, num_steps_per_env: int, device: str,
+              init_p: list[float] | None = None) -> PPO:
     """rsl-rl's PPO (with its rollout storage and models) for one layer, through ``PPO.construct_algorithm``.
 
     Args:
@@ -39,8 +43,9 @@ def build_ppo(obs: TensorDict, prefix: str, num_agents: int, num_actions: int, l
         prefix: ``"hi"`` or ``"lo"``.
         num_agents: Rows of the batch (envs x robots).
         num_actions: Width of the stored action (K + 2 bits, or 1 categorical index).
+        init_p: Initial p(bit = 1) of each Bernoulli bit (None: 0.5).
     """
-    actor, critic = model_cfgs(layer, distribution, num_categories)
+    actor, critic = model_cfgs(layer, distribution, num_categories, init_p)
     p = layer.ppo
     cfg = {
         "num_steps_per_env": num_steps_per_env,

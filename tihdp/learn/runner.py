@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from tihdp.config.schema import TrainConfig
-from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_num_choices
+from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
 from tihdp.learn.models import build_ppo
 
 CHECKPOINT_VERSION = 1
@@ -79,7 +79,8 @@ class HierarchicalRunner:
         choices = None if dist == "bernoulli" else hi_num_choices(cfg.method, task.num_nearest_objects,
                                                                    task.num_objects)
         self.alg_hi = build_ppo(henv.observe_hi(), "hi", henv.num_agents, width, algo.hi, dist, choices,
-                                algo.num_steps_per_env, self.device)
+                                algo.num_steps_per_env, self.device,
+                                init_p=hi_init_p(cfg.method, task.num_nearest_objects))
         self.alg_lo = build_ppo(henv.observe_lo(), "lo", henv.num_agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
         self.writer = writer
