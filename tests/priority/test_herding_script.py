@@ -1,0 +1,26 @@
+"""scripts/priority_herding.py: random request/response bits herd robots onto one target; rare ones do not."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "priority_herding.py"
+
+
+def load():
+    spec = importlib.util.spec_from_file_location("priority_herding", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_random_signals_herd_and_rare_ones_do_not():
+    herding = load().herding
+    _, shared_off = herding(0.5, communicate=False, envs=256, steps=100)
+    _, shared_on = herding(0.5, communicate=True, envs=256, steps=100)
+    _, shared_rare = herding(0.05, communicate=True, envs=256, steps=100)
+    # without communication the targets are as independent as chance allows (62.5 % shared for 3 robots, 4 objects)
+    assert abs(shared_off - 0.625) < 0.05
+    assert shared_on > 0.85  # every request answered half the time pulls the team together
+    assert abs(shared_rare - shared_off) < 0.05
