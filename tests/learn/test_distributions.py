@@ -197,7 +197,8 @@ def test_bernoulli_init_p_sets_each_bits_initial_probability():
                      distribution_cfg={"class_name": BERNOULLI, "init_p": init_p})
     bits = model(obs, stochastic_output=True)
     # the logit layer's weights are shrunk, so p stays within ~0.01 of init_p for every observation
-    torch.testing.assert_close(torch.sigmoid(model.distribution._logits).mean(0), torch.tensor(init_p), atol=0.01, rtol=0)
+    p = torch.sigmoid(model.distribution._logits).mean(0)
+    torch.testing.assert_close(p, torch.tensor(init_p), atol=0.01, rtol=0)
     torch.testing.assert_close(bits.mean(0), torch.tensor(init_p), atol=0.03, rtol=0)  # 4000 samples: 3 sigma < 0.025
     assert model(obs)[:, 3:].sum() == 0  # p < 0.5: the deterministic alpha and beta start at 0
     with pytest.raises(ValueError, match="init_p: 5 probabilities in \\(0, 1\\)"):
