@@ -12,6 +12,7 @@ defaults:
 seed: 0                     # networks, sampling and episodes
 device: cpu                 # learner device: cpu, cuda, cuda:0
 resume: null                # a run directory or checkpoint to continue from
+init: null                  # a run directory, checkpoint or pretrained policy whose weights start a new run
 
 hydra:
   callbacks:

@@ -1,4 +1,5 @@
-"""``tihdp-train`` as a user runs it: a run folder, resume into the same folder, a wrong resume refused."""
+"""``tihdp-train`` as a user runs it: a run folder, resume into the same folder, a wrong resume refused, a new run
+started from another run's weights (``init=``)."""
 
 from __future__ import annotations
 
@@ -32,3 +33,30 @@ def test_resume_continues_in_place_and_refuses_another_method(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert "resumed from" in r.stdout
     assert (run / "model_2.pt").exists() and (run / "train-1.mcap").exists()  # the first log is kept
+
+
+def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_does_not_fit(tmp_path):
+    r = train([*SMALL, "algo.max_iterations=1", "hydra.run.dir=first"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    # 2 light discs instead of 1 (same K and J): the actors load, the critics see another global state
+    r = train([*SMALL, "task.objects.light=2", "init=first", "algo.max_iterations=1", "hydra.run.dir=second"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert ("initialised from first/model_1.pt (method=tihdp task=tiny): hi actor, lo actor; "
+            "fresh (global state differs): hi critic, lo critic") in r.stdout
+    assert (tmp_path / "second" / "model_1.pt").exists()  # a new run: iteration 1 of its own
+
+    r = train([*SMALL, "task.objects.light=2", "task.num_nearest_objects=2", "init=first", "hydra.run.dir=third"],
+              tmp_path)
+    assert r.returncode == 2
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: init: first/model_1.pt (method=tihdp task=tiny) does not fit tihdp on tiny: "
+                           "hi actor: "), last
+    assert last.endswith("; the actors need the same method, K and J"), last
+    assert not (tmp_path / "third").exists()
+
+    r = train([*SMALL, "init=first", "resume=first", "hydra.run.dir=fourth"], tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1] == (
+        "error: init: starts a new run and cannot be combined with resume= (which continues one); give one of them")
+    assert not (tmp_path / "fourth").exists()

@@ -109,6 +109,43 @@ def test_resume_restores_weights_optimiser_lr_iteration_and_rng(tmp_path):
     env2.close()
 
 
+def test_init_loads_actors_into_a_new_run_and_critics_where_the_global_state_fits(tmp_path):
+    torch.manual_seed(0)
+    source, env1 = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp", tmp_path)
+    source.learn(2, progress=lambda line: None)
+    path = tmp_path / "model_2.pt"
+
+    def same(a, b):
+        return all(torch.equal(va, vb) for va, vb in zip(a.values(), b.values(), strict=True))
+
+    # same K and J, other N and M: both actors load, both critics (global state of 4 robots, 6 discs) stay fresh
+    target, env2 = make_runner(load_task("paper_3L2M1H_4R", episode_length=6), "tihdp")
+    before = {n: alg.save() for n, alg in (("hi", target.alg_hi), ("lo", target.alg_lo))}
+    parts = target.init_from(path)
+    assert parts == {"loaded": ["hi actor", "lo actor"], "fresh": ["hi critic", "lo critic"]}
+    for name, a, b in (("hi", source.alg_hi, target.alg_hi), ("lo", source.alg_lo, target.alg_lo)):
+        assert same(a.save()["actor_state_dict"], b.save()["actor_state_dict"])
+        assert same(before[name]["critic_state_dict"], b.save()["critic_state_dict"])
+        assert b.optimizer.state_dict()["state"] == {}  # a new optimiser at the config's learning rate
+        assert b.learning_rate == target.cfg.algo.hi.ppo.learning_rate
+    assert target.iteration == 0 and target.env_steps == 0
+    target.learn(1, progress=lambda line: None)
+    assert target.iteration == 1
+
+    # the same scenario: the critics load too
+    again, env3 = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp")
+    assert again.init_from(path) == {"loaded": ["hi actor", "hi critic", "lo actor", "lo critic"], "fresh": []}
+    assert same(source.alg_lo.save()["critic_state_dict"], again.alg_lo.save()["critic_state_dict"])
+
+    # another K changes the actors' input: refused, naming the first parameter that differs
+    other_k = load_task("paper_2L1M1H_3R", episode_length=6, num_nearest_objects=2)
+    refused, env4 = make_runner(other_k, "tihdp")
+    with pytest.raises(ValueError, match=r"^hi actor: .* has shape \(\d+,?\d*\) in the checkpoint, \(\d+"):
+        refused.init_from(path)
+    for env in (env1, env2, env3, env4):
+        env.close()
+
+
 def test_global_baseline_refuses_other_scenarios(tmp_path):
     runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=4), "two_layer_global", tmp_path)
     runner.learn(1, progress=lambda line: None)

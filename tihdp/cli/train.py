@@ -3,6 +3,7 @@
     tihdp-train task=paper_2L1M1H_3R method=tihdp seed=0
     tihdp-train method=two_layer_local algo.max_iterations=200 algo.hi.ppo.learning_rate=1e-4
     tihdp-train resume=runs/train/paper_2L1M1H_3R/tihdp/seed0_<time>     # continue from the last checkpoint
+    tihdp-train task=paper_3L2M1H_3R init=pretrained                        # a new run from the shipped weights
 
 A run directory (``runs/train/<task>/<method>/seed<s>_<time>/``) holds the resolved config (``config.yaml``),
 the checkpoints (``model_<iteration>.pt``) and the training scalars (``train.mcap``).
@@ -36,11 +37,15 @@ GROUPS = {"task": TaskConfig, "physics": PhysicsConfig, "method": MethodConfig, 
 def parse(cfg: DictConfig) -> TrainConfig:
     """Validate the composed config into a :class:`TrainConfig` (one-line :class:`ConfigError` otherwise)."""
     typed = {name: to_typed(cfg.get(name), schema, name) for name, schema in GROUPS.items()}
-    run = TrainConfig(**typed, **top_level(cfg, tuple(GROUPS), ("seed", "device", "resume"), ("seed",)))
+    run = TrainConfig(**typed, **top_level(cfg, tuple(GROUPS), ("seed", "device", "resume", "init"),
+                                               ("seed",)))
     if not re.fullmatch(r"cpu|cuda(:\d+)?", str(run.device)):
         raise ConfigError("device", f"must be cpu, cuda or cuda:<index> (got {run.device!r})")
     if str(run.device).startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError("device", "CUDA is not available on this machine; use device=cpu")
+    if run.resume is not None and run.init is not None:
+        raise ConfigError("init", "starts a new run and cannot be combined with resume= (which continues one); "
+                                  "give one of them")
     check_rules(run, "")
     return run
 
@@ -74,6 +79,20 @@ def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
                                     f"(this command composes {' '.join(f'{k}={v}' for k, v in have.items())})")
 
 
+def init_run(runner, path: Path) -> str:
+    """Load ``path``'s policies into a new run (``init=``); a one-line summary of what was loaded."""
+    saved = torch.load(path, map_location="cpu", weights_only=False)["config"]
+    try:
+        parts = runner.init_from(path)
+    except ValueError as err:
+        raise ConfigError("init", f"{path} (method={saved['method']['name']} task={saved['task']['name']}) does "
+                                  f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; the actors "
+                                  f"need the same method, K and J") from None
+    fresh = f"; fresh (global state differs): {', '.join(parts['fresh'])}" if parts["fresh"] else ""
+    return (f"initialised from {path} (method={saved['method']['name']} task={saved['task']['name']}): "
+            f"{', '.join(parts['loaded'])}{fresh}")
+
+
 def _git_state() -> dict:
     root = Path(__file__).resolve().parents[2]
     try:
@@ -89,6 +108,7 @@ def _git_state() -> dict:
 def _main(cfg: DictConfig) -> None:
     run = parse(cfg)
     checkpoint = find_checkpoint(run.resume) if run.resume else None
+    init = find_checkpoint(run.init, "init") if run.init else None
     start = 0
     if checkpoint is not None:  # before anything is written to the run directory
         saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
@@ -105,8 +125,6 @@ def _main(cfg: DictConfig) -> None:
     # Python's unwinding, so the runner saves a checkpoint and the MCAP file is finished
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-    write_json(run_dir / "git.json", _git_state())
     random.seed(run.seed)
     np.random.seed(run.seed)
     torch.manual_seed(run.seed)
@@ -116,21 +134,27 @@ def _main(cfg: DictConfig) -> None:
     # a resumed run draws new episodes: the env seed moves on with the iteration it starts from
     env = TransportVecEnv(run.task, run.physics, num_envs=algo.num_envs, num_workers=workers,
                           seed=run.seed * 1_000_003 + start * 7919)
-    writer = McapLogWriter(log_dir=str(run_dir))
+    writer = None
     try:
         henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device)
-        runner = HierarchicalRunner(henv, run, log_dir=str(run_dir), writer=writer)
-        writer.store_config({"task": run.task.name}, OmegaConf.to_container(cfg, resolve=True))
+        runner = HierarchicalRunner(henv, run, log_dir=str(run_dir))
         if checkpoint is not None:
             runner.load(checkpoint)
             print(f"resumed from {checkpoint} at iteration {runner.iteration}")
+        if init is not None:  # a weight that does not fit is refused before anything is written
+            print(init_run(runner, init))
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+        write_json(run_dir / "git.json", _git_state())
+        runner.writer = writer = McapLogWriter(log_dir=str(run_dir))
+        writer.store_config({"task": run.task.name}, OmegaConf.to_container(cfg, resolve=True))
         remaining = algo.max_iterations - runner.iteration
         print(f"training {run.method.name} on {run.task.name}: {algo.num_envs} envs x {run.task.num_robots} robots, "
               f"{remaining} iterations of {algo.num_steps_per_env} steps -> {run_dir}")
         torch.set_num_threads(1)
         runner.learn(max(remaining, 0), progress=lambda line: print(line, flush=True))
     finally:
-        writer.stop()
+        if writer is not None:
+            writer.stop()
         env.close()
 
 

@@ -295,6 +295,8 @@ class TrainConfig:
     seed: int = _f(0, "seed of networks, sampling and episodes", ge=0)
     device: str = _f("cpu", "torch device of the learner (cpu, cuda, cuda:0)")
     resume: Any = _f(None, "run directory or checkpoint file to continue from")
+    init: Any = _f(None, "run directory, checkpoint file or pretrained policy whose weights start a new run "
+                         "(fine-tuning, curricula)")
 
     def check(self) -> list[tuple[str, str]]:
         # the baselines' pick is a categorical over K (local) or M (global) choices; one choice is no decision

@@ -25,6 +25,18 @@ from tihdp.learn.models import build_ppo
 CHECKPOINT_VERSION = 1
 
 
+def _first_mismatch(own: dict, saved: dict) -> str | None:
+    """The first parameter or buffer whose name or shape differs between two state dicts (None: they match)."""
+    for key in [*own, *(k for k in saved if k not in own)]:  # the model's order: its input comes first
+        if key not in saved:
+            return f"{key} is not in the checkpoint"
+        if key not in own:
+            return f"{key} is in the checkpoint only"
+        if own[key].shape != saved[key].shape:
+            return f"{key} has shape {tuple(saved[key].shape)} in the checkpoint, {tuple(own[key].shape)} here"
+    return None
+
+
 class UpdateThreads:
     """How many torch threads the PPO updates get: fixed, or (``fixed=0``) 1 or ``cores``, whichever was faster.
 
@@ -182,6 +194,31 @@ class HierarchicalRunner:
         torch.save(state, tmp)
         tmp.replace(path)
         return path
+
+    def init_from(self, path: str | Path) -> dict[str, list[str]]:
+        """Start from another run's policies (fine-tuning, curricula): a fresh run otherwise (iteration 0, new
+        optimisers, the config's learning rates). Each layer's actor must have the checkpoint's shapes (they
+        depend on K, J and the method); each critic, which sees the global state (N and M), is loaded where its
+        shapes match and kept freshly initialised where they do not.
+
+        Returns:
+            ``{"loaded": [...], "fresh": [...]}``, the parts (``hi actor``, ``lo critic``, ...) of each kind.
+
+        Raises:
+            ValueError: an actor's parameters differ from the checkpoint's, naming the first that does.
+        """
+        state = torch.load(path, map_location=self.device, weights_only=False)
+        parts: dict[str, list[str]] = {"loaded": [], "fresh": []}
+        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
+            saved, own = state[name], alg.save()
+            mismatch = _first_mismatch(own["actor_state_dict"], saved["actor_state_dict"])
+            if mismatch:
+                raise ValueError(f"{name} actor: {mismatch}")
+            critic = _first_mismatch(own["critic_state_dict"], saved["critic_state_dict"]) is None
+            alg.load(saved, {"actor": True, "critic": critic}, strict=True)
+            parts["loaded"].append(f"{name} actor")
+            parts["loaded" if critic else "fresh"].append(f"{name} critic")
+        return parts
 
     def load(self, path: str | Path) -> dict:
         """Restore everything :meth:`save` wrote; the next :meth:`learn` continues at the saved iteration."""
