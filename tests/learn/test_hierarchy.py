@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from tihdp.allocation.observation import task_allocation_obs_dim
 from tihdp.config import ConfigError, load_physics, load_task
 from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
 from tihdp.learn.hierarchy import HierarchicalEnv
@@ -140,7 +141,9 @@ def test_init_loads_actors_into_a_new_run_and_critics_where_the_global_state_fit
     # another K changes the actors' input: refused, naming the first parameter that differs
     other_k = load_task("paper_2L1M1H_3R", episode_length=6, num_nearest_objects=2)
     refused, env4 = make_runner(other_k, "tihdp")
-    with pytest.raises(ValueError, match=r"^hi actor: .* has shape \(\d+,?\d*\) in the checkpoint, \(\d+"):
+    k3, k2 = task_allocation_obs_dim(3, 2), task_allocation_obs_dim(2, 2)
+    with pytest.raises(ValueError, match=rf"^hi actor: obs_normalizer\._mean has shape \(1, {k3}\) in the checkpoint, "
+                                         rf"\(1, {k2}\) here$"):
         refused.init_from(path)
     for env in (env1, env2, env3, env4):
         env.close()
