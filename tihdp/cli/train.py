@@ -82,12 +82,14 @@ def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
 def init_run(runner, path: Path) -> str:
     """Load ``path``'s policies into a new run (``init=``); a one-line summary of what was loaded."""
     saved = torch.load(path, map_location="cpu", weights_only=False)["config"]
+    also = ", and two_layer_global also N and M" if "global" in (saved["method"]["allocation"],
+                                                                 runner.cfg.method.allocation) else ""
     try:
         parts = runner.init_from(path)
     except ValueError as err:
         raise ConfigError("init", f"{path} (method={saved['method']['name']} task={saved['task']['name']}) does "
                                   f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; the actors "
-                                  f"need the same method, K and J") from None
+                                  f"need the same method, K and J{also}") from None
     fresh = f"; fresh (global state differs): {', '.join(parts['fresh'])}" if parts["fresh"] else ""
     return (f"initialised from {path} (method={saved['method']['name']} task={saved['task']['name']}): "
             f"{', '.join(parts['loaded'])}{fresh}")
