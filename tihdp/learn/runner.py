@@ -208,14 +208,15 @@ class HierarchicalRunner:
             ValueError: an actor's parameters differ from the checkpoint's, naming the first that does.
         """
         state = torch.load(path, map_location=self.device, weights_only=False)
-        parts: dict[str, list[str]] = {"loaded": [], "fresh": []}
-        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
-            saved, own = state[name], alg.save()
-            mismatch = _first_mismatch(own["actor_state_dict"], saved["actor_state_dict"])
+        layers = (("hi", self.alg_hi), ("lo", self.alg_lo))
+        for name, alg in layers:  # both checked before either is loaded
+            mismatch = _first_mismatch(alg.save()["actor_state_dict"], state[name]["actor_state_dict"])
             if mismatch:
                 raise ValueError(f"{name} actor: {mismatch}")
-            critic = _first_mismatch(own["critic_state_dict"], saved["critic_state_dict"]) is None
-            alg.load(saved, {"actor": True, "critic": critic}, strict=True)
+        parts: dict[str, list[str]] = {"loaded": [], "fresh": []}
+        for name, alg in layers:
+            critic = _first_mismatch(alg.save()["critic_state_dict"], state[name]["critic_state_dict"]) is None
+            alg.load(state[name], {"actor": True, "critic": critic}, strict=True)
             parts["loaded"].append(f"{name} actor")
             parts["loaded" if critic else "fresh"].append(f"{name} critic")
         return parts
