@@ -81,11 +81,12 @@ def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
 
 def init_run(runner, path: Path) -> str:
     """Load ``path``'s policies into a new run (``init=``); a one-line summary of what was loaded."""
-    saved = torch.load(path, map_location="cpu", weights_only=False)["config"]
+    state = torch.load(path, map_location=runner.device, weights_only=False)
+    saved = state["config"]
     also = ", and two_layer_global also N and M" if "global" in (saved["method"]["allocation"],
                                                                  runner.cfg.method.allocation) else ""
     try:
-        parts = runner.init_from(path)
+        parts = runner.init_from(state)
     except ValueError as err:
         raise ConfigError("init", f"{path} (method={saved['method']['name']} task={saved['task']['name']}) does "
                                   f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; the actors "

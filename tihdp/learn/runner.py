@@ -195,11 +195,14 @@ class HierarchicalRunner:
         tmp.replace(path)
         return path
 
-    def init_from(self, path: str | Path) -> dict[str, list[str]]:
+    def init_from(self, checkpoint: str | Path | dict) -> dict[str, list[str]]:
         """Start from another run's policies (fine-tuning, curricula): a fresh run otherwise (iteration 0, new
         optimisers, the config's learning rates). Each layer's actor must have the checkpoint's shapes (they
         depend on K, J and the method); each critic, which sees the global state (N and M), is loaded where its
         shapes match and kept freshly initialised where they do not.
+
+        Args:
+            checkpoint: A checkpoint file that :meth:`save` wrote, or its contents already loaded.
 
         Returns:
             ``{"loaded": [...], "fresh": [...]}``, the parts (``hi actor``, ``lo critic``, ...) of each kind.
@@ -207,15 +210,17 @@ class HierarchicalRunner:
         Raises:
             ValueError: an actor's parameters differ from the checkpoint's, naming the first that does.
         """
-        state = torch.load(path, map_location=self.device, weights_only=False)
-        layers = (("hi", self.alg_hi), ("lo", self.alg_lo))
-        for name, alg in layers:  # both checked before either is loaded
-            mismatch = _first_mismatch(alg.save()["actor_state_dict"], state[name]["actor_state_dict"])
+        state = checkpoint if isinstance(checkpoint, dict) else torch.load(checkpoint, map_location=self.device,
+                                                                            weights_only=False)
+        layers = {"hi": self.alg_hi, "lo": self.alg_lo}
+        own = {name: alg.save() for name, alg in layers.items()}
+        for name in layers:  # both checked before either is loaded
+            mismatch = _first_mismatch(own[name]["actor_state_dict"], state[name]["actor_state_dict"])
             if mismatch:
                 raise ValueError(f"{name} actor: {mismatch}")
         parts: dict[str, list[str]] = {"loaded": [], "fresh": []}
-        for name, alg in layers:
-            critic = _first_mismatch(alg.save()["critic_state_dict"], state[name]["critic_state_dict"]) is None
+        for name, alg in layers.items():
+            critic = _first_mismatch(own[name]["critic_state_dict"], state[name]["critic_state_dict"]) is None
             alg.load(state[name], {"actor": True, "critic": critic}, strict=True)
             parts["loaded"].append(f"{name} actor")
             parts["loaded" if critic else "fresh"].append(f"{name} critic")
