@@ -75,3 +75,17 @@ def test_delivery_term_pays_l_star_entering_and_charges_the_nearest_leaving():
     # the paper's eq 8 (delivery 0) has no such term and needs no previous state
     assert "delivery" not in robot_control_reward(s, torch.tensor([[0, 0, 1]]), torch.tensor([[True] * 3]),
                                                   ControlRewardScales())
+
+
+def test_medium_weight_scales_a_medium_objects_terms_only():
+    # robot 0 targets the light object 0 (r = 0.2) and is nearest to it; robot 1 targets the medium object 1, which
+    # moves away from its goal (r = -0.1) and is robot 1's nearest too
+    s = state(robot_pose=[[0, 0, 0], [5, 0, 0]], robot_vel=[[0, 0, 0]] * 2,
+              object_pos=[[0.3, 0], [5.3, 0]], object_vel=[[0.2, 0], [-0.1, 0]], goal_pos=[[3, 0], [8, 0]])
+    s.object_class[:] = torch.tensor([[0, 1]])
+    args = (s, torch.tensor([[0, 1]]), torch.tensor([[True, True]]))
+    paper = robot_control_reward(*args, ControlRewardScales(approach=0.0))
+    weighted = robot_control_reward(*args, ControlRewardScales(approach=0.0, medium_weight=3.0))
+    torch.testing.assert_close(paper["progress"], torch.tensor([[2.0, -1.0]]))
+    torch.testing.assert_close(weighted["progress"], torch.tensor([[2.0, -3.0]]))
+    torch.testing.assert_close(weighted["nearest"], torch.tensor([[0.0, -3.0]]))

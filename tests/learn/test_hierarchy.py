@@ -197,3 +197,21 @@ def test_signal_init_p_biases_only_alpha_and_beta_of_the_priority_allocation():
                                   signal_init_p=0.1), 3) is None
     with pytest.raises(ConfigError, match=r"^method.signal_init_p: must be in \(0, 1\)"):
         to_typed({"signal_init_p": 1.0}, MethodConfig, "method")
+
+
+def test_reward_config_reaches_both_layers_rewards(monkeypatch):
+    import tihdp.learn.hierarchy as hierarchy
+    from tihdp.config.schema import RewardConfig
+
+    seen = {}
+    real = hierarchy.team_reward
+    monkeypatch.setattr(hierarchy, "team_reward", lambda *a, **kw: seen.update(kw) or real(*a, **kw))
+    task = load_task("paper_2L1M1H_3R")
+    env = TransportVecEnv(task, load_physics(), num_envs=1, num_workers=0)
+    h = HierarchicalEnv(env, METHODS["tihdp"], RewardConfig(delivery=2.0, medium_weight=3.0))
+    assert (h.lo_scales.delivery, h.lo_scales.medium_weight) == (2.0, 3.0)
+    h.observe_hi()
+    h.select(torch.zeros(task.num_robots, task.num_nearest_objects + 2))
+    h.step(torch.zeros(task.num_robots, 1))
+    assert (seen["delivery"], seen["medium_weight"]) == (2.0, 3.0)
+    env.close()

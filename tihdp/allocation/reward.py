@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import torch
 
-from tihdp.sim.state import delivery_change, object_progress_reward
+from tihdp.sim.state import delivery_change, weighted_progress_reward
 
 
 def team_reward(state, scale: float = 1.0, prev_delivered: torch.Tensor | None = None,
-                delivery: float = 0.0) -> torch.Tensor:
+                delivery: float = 0.0, medium_weight: float = 1.0) -> torch.Tensor:
     """r_hi_i = scale * sum_l r_l, with r_l of eq (1), for every robot i; optionally plus a delivery term.
 
     Eq (7) sums over all M objects as written: delivered and heavy objects are included (a delivered object at rest
@@ -20,11 +20,13 @@ def team_reward(state, scale: float = 1.0, prev_delivered: torch.Tensor | None =
         prev_delivered: ``delivered`` before the step, Shape: (B, M); needed when ``delivery`` is not 0.
         delivery: Added once for each object that entered its goal during the step, subtracted for each that left
             it (not in the paper; 0 keeps eq (7) as written).
+        medium_weight: Multiplier of a medium object's r_l, the objects only a team moves (not in the paper; 1
+            keeps eq (7) as written).
 
     Returns:
         Shape: (B, N); every robot of an env gets the same value.
     """
-    r_obj = object_progress_reward(state.object_vel, state.object_pos, state.goal_pos)  # (B, M), eq (1)
+    r_obj = weighted_progress_reward(state, medium_weight)  # (B, M), eq (1)
     b, n = state.robot_pose.shape[:2]
     total = scale * r_obj.sum(-1, keepdim=True)
     if delivery:

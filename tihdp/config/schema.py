@@ -265,6 +265,8 @@ class RewardConfig:
     delivery: float = _f(0.0, "bonus when an object enters its goal, minus when it leaves, added to eq 7 (every "
                          "object) and eq 8 (l* entering, the nearest object leaving); not in the paper: 0 = its "
                          "eqs", ge=0.0)
+    medium_weight: float = _f(1.0, "multiplier of a medium object's r_l (eq 1) in eqs 7 and 8: the objects only a "
+                              "team moves; not in the paper: 1 = its eqs", ge=0.0)
 
 
 @dataclass

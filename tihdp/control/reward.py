@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
-from tihdp.sim.state import delivery_change, object_progress_reward
+from tihdp.sim.state import delivery_change, weighted_progress_reward
 
 
 @dataclass
@@ -29,6 +29,8 @@ class ControlRewardScales:
     """E (m): within this distance of its target a robot earns e_i whatever its velocity."""
     delivery: float = 0.0
     """Bonus when l* enters its goal, minus when the nearest object leaves its goal (not in the paper: 0 = eq 8)."""
+    medium_weight: float = 1.0
+    """Multiplier of a medium object's r_l in both object terms (not in the paper: 1 = eq 8)."""
 
 
 def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
@@ -43,7 +45,7 @@ def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
         prev_delivered: ``delivered`` before the step, Shape: (B, M); needed when ``scales.delivery`` is not 0
             (the ``"delivery"`` term is only returned then).
     """
-    r_obj = object_progress_reward(state.object_vel, state.object_pos, state.goal_pos)  # (B, M) eq (1)
+    r_obj = weighted_progress_reward(state, scales.medium_weight)  # (B, M) eq (1)
     pos, vel = state.robot_pose[..., :2], state.robot_vel[..., :2]
     r_target = torch.gather(r_obj, 1, target) * has_target
     nearest = torch.cdist(pos, state.object_pos).argmin(-1)

@@ -136,7 +136,7 @@ class HierarchicalEnv(Hierarchy):
         self.reward_cfg = reward
         self.lo_scales = ControlRewardScales(progress=reward.progress, nearest=reward.nearest,
                                              approach=reward.approach, near_distance=reward.near_distance,
-                                             delivery=reward.delivery)
+                                             delivery=reward.delivery, medium_weight=reward.medium_weight)
         self.reset()
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
@@ -165,7 +165,8 @@ class HierarchicalEnv(Hierarchy):
         out = self.env.step(commands)
         before = self.state.delivered
         r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress, prev_delivered=before,
-                           delivery=self.reward_cfg.delivery)  # eq 7, the same for every robot
+                           delivery=self.reward_cfg.delivery,
+                           medium_weight=self.reward_cfg.medium_weight)  # eq 7, the same for every robot
         lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before)  # eqs 8-9
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}

@@ -90,3 +90,14 @@ def object_progress_reward(object_vel: torch.Tensor, object_pos: torch.Tensor, g
     to_goal = goal_pos - object_pos
     dist = torch.linalg.vector_norm(to_goal, dim=-1, keepdim=True).clamp(min=1e-6)
     return (object_vel * (to_goal / dist)).sum(-1)
+
+
+def weighted_progress_reward(state: TransportState, medium_weight: float = 1.0) -> torch.Tensor:
+    """Eq. (1) for every object of ``state``, with a medium object's r_l multiplied by ``medium_weight``.
+
+    Medium objects are the ones only a team moves. ``medium_weight`` 1 is eq (1) as written. Shape: (num_envs, M).
+    """
+    r = object_progress_reward(state.object_vel, state.object_pos, state.goal_pos)
+    if medium_weight == 1.0:
+        return r
+    return torch.where(state.object_class == 1, medium_weight * r, r)
