@@ -1,0 +1,91 @@
+"""Where cooperation on medium discs fails: allocation (who targets the disc) or pushing (what two robots at it do).
+
+    tihdp-eval checkpoint=pretrained/tihdp/seed0 task=paper_2L1M1H_3R episodes=32 record=32 hydra.run.dir=runs/diag
+    python scripts/medium_pushing.py runs/diag [more eval run folders]
+
+Reads the step-by-step records (episodes.mcap, written with ``record=``) of each folder and prints one markdown
+row per folder. Allocation: the share of robot-steps whose target l* is a light, medium or heavy disc, and the
+share of steps in which at least two robots target the same medium disc. Pushing: the steps in which at least two
+robots target a medium disc and are in contact range of it (centre distance below ``--contact``, 0.45 m: disc
+radius 0.25 m plus half a chassis), their median lateral separation across the disc-to-goal line, the share of
+their commands that drive straight forward, and the disc's mean speed towards its goal in those steps (two robots
+abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the mean
+over episodes of how far the medium disc ended from its start.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from tihdp.control.commands import COMMAND_NAMES
+from tihdp.logs import list_episodes, read_episode
+
+FORWARD = COMMAND_NAMES.index("forward/none")
+CONTROL_HZ = 10.0
+
+
+def summarise(path: Path, contact: float) -> dict[str, float]:
+    """The row's figures for one eval run folder."""
+    by_class = np.zeros(3)
+    steps = shared = 0
+    lateral, speed, straight, displacement = [], [], [], []
+    for e in list_episodes(path):
+        ep = read_episode(path, e)
+        cls = np.asarray(ep.object_class)
+        target = np.asarray(ep.target)[:-1]  # (T, N), -1 where none
+        command = np.asarray(ep.command)[:-1]
+        pos = np.asarray(ep.robot_pose)[:-1, :, :2]
+        obj, goal = np.asarray(ep.object_pos), np.asarray(ep.goal_pos)
+        has = target >= 0
+        by_class += np.bincount(cls[target[has]], minlength=3)[:3]
+        steps += len(target)
+        for m in np.nonzero(cls == 1)[0]:
+            on = target == m
+            shared += int((on.sum(1) >= 2).sum())
+            displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
+            at = on & (np.linalg.norm(pos - obj[:-1, m, None], axis=-1) < contact)
+            u = goal[:-1, m] - obj[:-1, m]
+            u /= np.linalg.norm(u, axis=-1, keepdims=True).clip(1e-6)
+            v = (obj[1:, m] - obj[:-1, m]) * CONTROL_HZ
+            for t in np.nonzero(at.sum(1) >= 2)[0]:
+                i, j = np.nonzero(at[t])[0][:2]
+                d = pos[t, i] - pos[t, j]
+                lateral.append(abs(d[0] * u[t, 1] - d[1] * u[t, 0]))
+                speed.append(float(v[t] @ u[t]))
+                straight.extend(command[t, at[t]] == FORWARD)
+    if not steps:
+        raise SystemExit(f"error: {path}: no recorded episodes (run tihdp-eval with record=<episodes>)")
+    share = by_class / max(by_class.sum(), 1)
+    nan = float("nan")
+    return {"light": share[0], "medium": share[1], "heavy": share[2], "shared": shared / steps,
+            "pair_steps": len(speed) / steps, "lateral": float(np.median(lateral)) if lateral else nan,
+            "straight": float(np.mean(straight)) if straight else nan,
+            "speed": float(np.mean(speed)) if speed else nan,
+            "displacement": float(np.mean(displacement)) if displacement else nan}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="+", type=Path, help="eval run folders holding episodes.mcap")
+    parser.add_argument("--contact", type=float, default=0.45, help="robot-to-disc centre distance of contact (m)")
+    args = parser.parse_args()
+    files = [run / "episodes.mcap" if run.is_dir() else run for run in args.runs]
+    for f in files:
+        if not f.exists():
+            raise SystemExit(f"error: {f}: not found (the folder of a tihdp-eval run with record=<episodes>)")
+    print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
+          "| their lateral separation (m) | their commands straight forward | its speed to goal (m/s) "
+          "| medium displacement (m) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for run, f in zip(args.runs, files, strict=True):
+        s = summarise(f, args.contact)
+        print(f"| {run} | {s['light']:.2f} | {s['medium']:.2f} | {s['heavy']:.2f} | {s['shared']:.2f} "
+              f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['speed']:.3f} "
+              f"| {s['displacement']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""scripts/medium_pushing.py on a hand-made episode: two robots abreast behind a medium disc, a third on a light one."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "medium_pushing.py"
+
+
+def load():
+    spec = importlib.util.spec_from_file_location("medium_pushing", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def episode(steps: int = 10):
+    """Objects: 0 light at (5, 5), 1 medium starting at (0, 0) with its goal at (3, 0), moving +x at 0.2 m/s.
+    Robots 0 and 1 sit 0.4 m behind the medium, 0.3 m apart across the push line; robot 2 targets the light disc."""
+    t = np.arange(steps + 1)[:, None]
+    medium = np.concatenate([0.02 * t, np.zeros_like(t, dtype=float)], 1)
+    obj = np.stack([np.tile([5.0, 5.0], (steps + 1, 1)), medium], 1)
+    robots = np.stack([medium + [-0.4, 0.15], medium + [-0.4, -0.15], np.tile([4.6, 5.0], (steps + 1, 1))], 1)
+    pose = np.concatenate([robots, np.zeros((steps + 1, 3, 1))], -1)
+    command = np.zeros((steps + 1, 3), dtype=int)  # forward/right for all; the test makes some straight
+    return SimpleNamespace(object_class=np.array([0, 1]), target=np.tile([1, 1, 0], (steps + 1, 1)),
+                           command=command, robot_pose=pose, object_pos=obj,
+                           goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)))
+
+
+def test_two_abreast_pushers_are_measured(monkeypatch):
+    mod = load()
+    ep = episode()
+    ep.command[:5, 0] = mod.FORWARD  # robot 0 drives straight for half the episode
+    monkeypatch.setattr(mod, "list_episodes", lambda path: [0])
+    monkeypatch.setattr(mod, "read_episode", lambda path, e: ep)
+    s = mod.summarise(Path("x.mcap"), contact=0.45)
+    assert (s["light"], s["medium"], s["heavy"]) == pytest.approx((1 / 3, 2 / 3, 0.0))
+    assert s["shared"] == 1.0 and s["pair_steps"] == 1.0  # both robots target and touch the medium every step
+    assert s["lateral"] == pytest.approx(0.3)
+    assert s["straight"] == pytest.approx(5 / 20)  # 5 straight commands among 2 robots x 10 steps
+    assert s["speed"] == pytest.approx(0.2)
+    assert s["displacement"] == pytest.approx(0.2)
