@@ -2,21 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "medium_pushing.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("medium_pushing", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def episode(steps: int = 10):
@@ -33,8 +23,8 @@ def episode(steps: int = 10):
                            goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)))
 
 
-def test_two_abreast_pushers_are_measured(monkeypatch):
-    mod = load()
+def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
+    mod = load_script("medium_pushing")
     ep = episode()
     ep.command[:5, 0] = mod.FORWARD  # robot 0 drives straight for half the episode
     monkeypatch.setattr(mod, "list_episodes", lambda path: [0])

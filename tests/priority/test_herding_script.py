@@ -2,21 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "priority_herding.py"
-
-
-def load():
-    spec = importlib.util.spec_from_file_location("priority_herding", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_random_signals_herd_and_rare_ones_do_not():
-    herding = load().herding
+def test_random_signals_herd_and_rare_ones_do_not(load_script):
+    herding = load_script("priority_herding").herding
     _, shared_off = herding(0.5, communicate=False, envs=256, steps=100)
     _, shared_on = herding(0.5, communicate=True, envs=256, steps=100)
     _, shared_rare = herding(0.05, communicate=True, envs=256, steps=100)
