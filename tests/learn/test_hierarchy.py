@@ -215,3 +215,16 @@ def test_reward_config_reaches_both_layers_rewards(monkeypatch):
     h.step(torch.zeros(task.num_robots, 1))
     assert (seen["delivery"], seen["medium_weight"]) == (2.0, 3.0)
     env.close()
+
+
+def test_learn_flushes_denormals(tmp_path):
+    denormal = torch.tensor([1e-39])
+    torch.set_flush_denormal(False)
+    assert (denormal * 0.5).item() > 0.0
+    runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp")
+    try:
+        runner.learn(1, progress=lambda line: None)
+        assert (denormal * 0.5).item() == 0.0
+    finally:
+        torch.set_flush_denormal(False)
+        env.close()

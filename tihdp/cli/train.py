@@ -109,6 +109,7 @@ def _git_state() -> dict:
 @hydra.main(config_path=str(config_dir()), config_name="train", version_base="1.3")
 @one_line_errors
 def _main(cfg: DictConfig) -> None:
+    torch.set_flush_denormal(True)  # before torch starts threads (HierarchicalRunner.learn, docs/performance.md)
     run = parse(cfg)
     checkpoint = find_checkpoint(run.resume) if run.resume else None
     init = find_checkpoint(run.init, "init") if run.init else None

@@ -128,7 +128,14 @@ class HierarchicalRunner:
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
 
     def learn(self, num_iterations: int, progress=print) -> None:
-        """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``."""
+        """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``.
+
+        Flushes denormal floats to zero on the calling thread first: late in training some values (in the
+        checkpoints: Adam moments of rarely used weights) reach denormal magnitudes, and arithmetic on them made
+        the single-threaded updates 6x slower (docs/performance.md). ``tihdp-train`` sets it at start-up, before
+        torch starts its worker threads.
+        """
+        torch.set_flush_denormal(True)
         obs_hi = self.henv.observe_hi()
         self.alg_hi.train_mode()
         self.alg_lo.train_mode()
