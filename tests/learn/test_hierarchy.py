@@ -218,8 +218,8 @@ def test_reward_config_reaches_both_layers_rewards(monkeypatch):
 
 
 def test_learn_flushes_denormals(tmp_path):
-    denormal = torch.tensor([1e-39])
-    torch.set_flush_denormal(False)
+    torch.set_flush_denormal(False)  # an earlier test's learn() may have turned it on
+    denormal = torch.tensor([1e-39])  # made after: with the flush on it would already be 0
     assert (denormal * 0.5).item() > 0.0
     runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp")
     try:
