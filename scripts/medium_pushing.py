@@ -24,7 +24,6 @@ from tihdp.control.commands import COMMAND_NAMES
 from tihdp.logs import list_episodes, read_episode
 
 FORWARD = COMMAND_NAMES.index("forward/none")
-CONTROL_HZ = 10.0
 
 
 def summarise(path: Path, contact: float) -> dict[str, float]:
@@ -39,6 +38,7 @@ def summarise(path: Path, contact: float) -> dict[str, float]:
         command = np.asarray(ep.command)[:-1]
         pos = np.asarray(ep.robot_pose)[:-1, :, :2]
         obj, goal = np.asarray(ep.object_pos), np.asarray(ep.goal_pos)
+        control_freq = float(ep.meta["control_freq"])  # Hz, one recorded row per control step
         has = target >= 0
         by_class += np.bincount(cls[target[has]], minlength=3)[:3]
         steps += len(target)
@@ -49,7 +49,7 @@ def summarise(path: Path, contact: float) -> dict[str, float]:
             at = on & (np.linalg.norm(pos - obj[:-1, m, None], axis=-1) < contact)
             u = goal[:-1, m] - obj[:-1, m]
             u /= np.linalg.norm(u, axis=-1, keepdims=True).clip(1e-6)
-            v = (obj[1:, m] - obj[:-1, m]) * CONTROL_HZ
+            v = (obj[1:, m] - obj[:-1, m]) * control_freq
             for t in np.nonzero(at.sum(1) >= 2)[0]:
                 i, j = np.nonzero(at[t])[0][:2]
                 d = pos[t, i] - pos[t, j]

@@ -10,7 +10,7 @@ import pytest
 
 
 def episode(steps: int = 10):
-    """Objects: 0 light at (5, 5), 1 medium starting at (0, 0) with its goal at (3, 0), moving +x at 0.2 m/s.
+    """Objects: 0 light at (5, 5), 1 medium starting at (0, 0) with its goal at (3, 0), moving +x at 0.2 m/s (10 Hz).
     Robots 0 and 1 sit 0.4 m behind the medium, 0.3 m apart across the push line; robot 2 targets the light disc."""
     t = np.arange(steps + 1)[:, None]
     medium = np.concatenate([0.02 * t, np.zeros_like(t, dtype=float)], 1)
@@ -20,7 +20,7 @@ def episode(steps: int = 10):
     command = np.zeros((steps + 1, 3), dtype=int)  # forward/right for all; the test makes some straight
     return SimpleNamespace(object_class=np.array([0, 1]), target=np.tile([1, 1, 0], (steps + 1, 1)),
                            command=command, robot_pose=pose, object_pos=obj,
-                           goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)))
+                           goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)), meta={"control_freq": "10"})
 
 
 def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
