@@ -3,14 +3,14 @@
     tihdp-eval checkpoint=pretrained/tihdp/seed0 task=paper_2L1M1H_3R episodes=32 record=32 hydra.run.dir=runs/diag
     python scripts/medium_pushing.py runs/diag [more eval run folders]
 
-Reads the step-by-step records (episodes.mcap, written with ``record=``) of each folder and prints one markdown
-row per folder. Allocation: the share of robot-steps whose target l* is a light, medium or heavy disc, and the
-share of steps in which at least two robots target the same medium disc. Pushing: the steps in which at least two
-robots target a medium disc and are in contact range of it (centre distance below ``--contact``, 0.45 m: disc
-radius 0.25 m, half a chassis 0.14-0.15 m, 0.05 m of slack), their median lateral separation across the
-disc-to-goal line, the share of their commands that drive straight forward, and the disc's mean speed towards its goal in those steps (two robots
-abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the mean
-over episodes of how far the medium disc ended from its start.
+Reads the step-by-step records (episodes.mcap, written with ``record=``) of each folder and prints one markdown row
+per folder. Allocation: the share of robot-steps whose target l* is a light, medium or heavy disc, and the share of
+steps in which at least two robots target the same medium disc. Pushing: the steps in which at least two robots
+target a medium disc and are in contact range of it (centre distance below ``--contact``, 0.45 m: disc radius 0.25
+m, half a chassis 0.14-0.15 m, 0.05 m of slack), their median lateral separation across the disc-to-goal line, the
+share of their commands that drive straight forward, and the disc's mean speed towards its goal in those steps (two
+robots abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the
+mean over episodes of how far the medium disc ended from its start.
 """
 
 from __future__ import annotations
