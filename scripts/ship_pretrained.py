@@ -4,8 +4,13 @@
     python scripts/ship_pretrained.py runs/table3/train/0_tihdp_seed0 --iteration 400
 
 Writes ``tihdp/pretrained/<method>/seed<s>/model.pt`` and ``provenance.json`` (source run, iteration, env steps,
-training wall-clock from the run's train.mcap, the run's git state and command line, this machine). The method and
-seed come from the checkpoint's own config. An existing shipped policy is replaced only with ``--force``.
+training wall-clock, the run's git state and command line, this machine). The method and seed come from the
+checkpoint's own config. An existing shipped policy is replaced only with ``--force``.
+
+A run that was resumed (``resume=`` in its config) is followed back to where it started: the wall-clock adds up
+every segment the checkpoint descends from (each run folder's ``train*.mcap`` up to the iteration the next segment
+took over; a shipped policy it resumed from counts with its own ``provenance.json``), and ``segments`` lists them.
+Iterations run twice, after a stop between two checkpoints, count once: the segment that was kept.
 """
 
 from __future__ import annotations
@@ -27,14 +32,58 @@ from tihdp.logs import read_messages
 from tihdp.pretrained import ROOT
 
 
-def wall_clock_s(mcap_files: list[Path]) -> float | None:
-    """Seconds between the first and the last message of the run's training logs (all its train*.mcap)."""
-    total = 0.0
+def _log_times(path: Path) -> list[tuple[int | None, int]]:
+    """(iteration or None, log time in ns) of every message of one train*.mcap."""
+    return [(msg.get("iteration") if isinstance(msg, dict) else None, t) for _topic, t, msg in read_messages(path)]
+
+
+def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int, float | None]:
+    """The first iteration in one run folder's training logs (its train*.mcap) and their seconds of training,
+    through iteration ``up_to`` (all without).
+
+    A folder resumed in place has one file per start; where a later file starts at an iteration an earlier one
+    already reached (a stop between checkpoints), the earlier file counts only up to there."""
+    files = []
     for path in mcap_files:
-        times = [t for _topic, t, _msg in read_messages(path)]
-        if times:
-            total += (max(times) - min(times)) / 1e9
-    return total or None
+        times = _log_times(path)
+        iterations = [it for it, _t in times if it is not None]
+        if iterations:
+            files.append((min(iterations), times))
+    files.sort(key=lambda f: f[0])
+    total = 0.0
+    for i, (_start, times) in enumerate(files):
+        ends = [e for e in (up_to, files[i + 1][0] - 1 if i + 1 < len(files) else None) if e is not None]
+        end = min(ends, default=None)
+        kept = [t for it, t in times if it is None or end is None or it <= end]
+        total += (max(kept) - min(kept)) / 1e9
+    return (files[0][0] if files else 1), (total or None)
+
+
+def segments(checkpoint: Path) -> tuple[list[dict], float | None]:
+    """The training segments a checkpoint descends from, oldest first, and their wall-clock in seconds (None when
+    one segment's is unknown): ``{"run", "iterations": [first, last], "wall_clock_s"}`` per run folder."""
+    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    run_dir, last = checkpoint.parent, int(ckpt["iteration"])
+    provenance = run_dir / "provenance.json"
+    if provenance.is_file():  # a shipped policy: its own record
+        record = json.loads(provenance.read_text())
+        chain = record.get("segments") or [dict(run=str(Path(record["source"]).parent), iterations=[1, last],
+                                                 wall_clock_s=record.get("wall_clock_s"))]
+        return chain, record.get("wall_clock_s")
+    first, seconds = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
+    chain, total = [], 0.0
+    resume = ckpt["config"].get("resume")
+    if first > 1 and resume is not None:
+        try:
+            parent = find_checkpoint(str(resume), "resume")
+        except ConfigError:  # moved or deleted since: its time is unknown
+            chain, total = [dict(run=str(resume), iterations=[1, first - 1], wall_clock_s=None)], None
+        else:
+            if parent.parent.resolve() != run_dir.resolve():
+                at = parent.parent / f"model_{first - 1}.pt"
+                chain, total = segments(at if at.is_file() else parent)
+    chain = chain + [dict(run=str(run_dir), iterations=[first, last], wall_clock_s=seconds)]
+    return chain, None if total is None or seconds is None else total + seconds
 
 
 def main() -> int:
@@ -56,11 +105,12 @@ def main() -> int:
         print(f"error: {dest} exists; pass --force to replace it", file=sys.stderr)
         return 2
     run_dir = path.parent
+    chain, seconds = segments(path)
     git = json.loads((run_dir / "git.json").read_text()) if (run_dir / "git.json").is_file() else None
     overrides = run_dir / ".hydra" / "overrides.yaml"
     provenance = dict(
         method=method, seed=seed, task=cfg["task"]["name"], source=str(path), iteration=int(ckpt["iteration"]),
-        env_steps=int(ckpt.get("env_steps", 0)), wall_clock_s=wall_clock_s(sorted(run_dir.glob("train*.mcap"))),
+        env_steps=int(ckpt.get("env_steps", 0)), wall_clock_s=seconds, segments=chain,
         overrides=overrides.read_text().splitlines() if overrides.is_file() else None, git=git,
         machine=dict(platform=platform.platform(), processor=platform.processor() or platform.machine(),
                      cpus=os.cpu_count()))
