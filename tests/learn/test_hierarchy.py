@@ -199,6 +199,15 @@ def test_signal_init_p_biases_only_alpha_and_beta_of_the_priority_allocation():
         to_typed({"signal_init_p": 1.0}, MethodConfig, "method")
 
 
+@pytest.mark.parametrize("name, alpha_beta", [("tihdp", [0.1, 0.1]), ("tihdp_nocom", None)])
+def test_shipped_method_configs_start_alpha_and_beta_as_their_policies_were_trained(name, alpha_beta):
+    from tihdp.config.load import _load_group
+    from tihdp.learn.hierarchy import hi_init_p
+
+    init = hi_init_p(_load_group("method", name, MethodConfig, {}), 3)
+    assert (init if init is None else init[-2:]) == alpha_beta
+
+
 def test_reward_config_reaches_both_layers_rewards(monkeypatch):
     import tihdp.learn.hierarchy as hierarchy
     from tihdp.config.schema import RewardConfig
