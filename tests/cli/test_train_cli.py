@@ -60,3 +60,21 @@ def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_d
     assert r.stderr.strip().splitlines()[-1] == (
         "error: init: starts a new run and cannot be combined with resume= (which continues one); give one of them")
     assert not (tmp_path / "fourth").exists()
+
+
+def test_find_checkpoint_takes_the_newest_model_of_a_run_or_a_shipped_policy_s_folder(tmp_path):
+    import pytest
+
+    from tihdp.cli.train import find_checkpoint
+    from tihdp.config import ConfigError
+
+    for name in ("model_3.pt", "model_10.pt", "model.pt"):
+        (tmp_path / "run").mkdir(exist_ok=True)
+        (tmp_path / "run" / name).touch()
+    assert find_checkpoint(str(tmp_path / "run")) == tmp_path / "run" / "model_10.pt"  # by iteration, not by name
+    (tmp_path / "shipped").mkdir()
+    (tmp_path / "shipped" / "model.pt").touch()
+    assert find_checkpoint(str(tmp_path / "shipped")) == tmp_path / "shipped" / "model.pt"
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ConfigError, match=r"^resume: no model_<iteration>.pt or model.pt in .*empty$"):
+        find_checkpoint(str(tmp_path / "empty"))

@@ -146,7 +146,7 @@ def test_exporting_again_replaces_the_folder(exported, run_dir, tmp_path, monkey
     ([], "error: checkpoint: is required"),
     (["checkpoint=nowhere"], "error: checkpoint: no such checkpoint or run directory"),
     (["checkpoint=notes.txt"], "error: checkpoint: cannot read"),
-    (["checkpoint=empty_run"], "error: checkpoint: no model_<iteration>.pt in"),
+    (["checkpoint=empty_run"], "error: checkpoint: no model_<iteration>.pt or model.pt in"),
     (["checkpoint=RUN", "out=notes.txt"], "error: out: "),
     (["checkpoint=RUN", "out=mine"], "error: out: "),
     (["checkpoint=RUN", "+extra=1"], "error: extra: unknown key; allowed: checkpoint, out"),

@@ -52,7 +52,8 @@ def parse(cfg: DictConfig) -> TrainConfig:
 
 def find_checkpoint(value: str, field: str = "resume") -> Path:
     """The checkpoint a ``resume=`` / ``checkpoint=`` value names: a ``.pt`` file, the newest ``model_<it>.pt``
-    of a run directory, or a shipped policy (``pretrained[/<method>[/seed<s>]]``, see :mod:`tihdp.pretrained`)."""
+    of a run directory (or its ``model.pt``, as in a shipped policy's folder), or a shipped policy
+    (``pretrained[/<method>[/seed<s>]]``, see :mod:`tihdp.pretrained`)."""
     from tihdp import pretrained
 
     if pretrained.is_pretrained(str(value)):
@@ -64,7 +65,9 @@ def find_checkpoint(value: str, field: str = "resume") -> Path:
         models = sorted(path.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
         if models:
             return models[-1]
-        raise ConfigError(field, f"no model_<iteration>.pt in {path}")
+        if (path / "model.pt").is_file():
+            return path / "model.pt"
+        raise ConfigError(field, f"no model_<iteration>.pt or model.pt in {path}")
     raise ConfigError(field, f"no such checkpoint or run directory: {path}")
 
 
