@@ -9,7 +9,8 @@ checkpoint's own config. An existing shipped policy is replaced only with ``--fo
 
 A run that was resumed (``resume=`` in its config) is followed back to where it started: the wall-clock adds up
 every segment the checkpoint descends from (each run folder's ``train*.mcap`` up to the iteration the next segment
-took over; a shipped policy it resumed from counts with its own ``provenance.json``), and ``segments`` lists them.
+took over; a shipped policy it resumed from is traced to its run through its ``provenance.json``), and
+``segments`` lists them; a segment whose run folder is not on this machine has no wall-clock, and then no total.
 Iterations run twice, after a stop between two checkpoints, count once: the segment that was kept.
 """
 
@@ -28,8 +29,8 @@ import torch
 
 from tihdp.cli.train import find_checkpoint
 from tihdp.config.validate import ConfigError
-from tihdp.logs import read_messages
-from tihdp.pretrained import ROOT
+from tihdp.logs import read_config, read_messages
+from tihdp.pretrained import ROOT, source_run
 
 
 def _log_times(path: Path) -> list[tuple[int | None, int]]:
@@ -37,9 +38,9 @@ def _log_times(path: Path) -> list[tuple[int | None, int]]:
     return [(msg.get("iteration") if isinstance(msg, dict) else None, t) for _topic, t, msg in read_messages(path)]
 
 
-def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int, float | None]:
-    """The first iteration in one run folder's training logs (its train*.mcap) and their seconds of training,
-    through iteration ``up_to`` (all without).
+def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int, float | None, str | None]:
+    """One run folder's training logs (its train*.mcap): the first iteration they hold, their seconds of training
+    through iteration ``up_to`` (all without), and the ``resume=`` the folder's first segment started from.
 
     A folder resumed in place has one file per start; where a later file starts at an iteration an earlier one
     already reached (a stop between checkpoints), the earlier file counts only up to there."""
@@ -48,15 +49,19 @@ def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int,
         times = _log_times(path)
         iterations = [it for it, _t in times if it is not None]
         if iterations:
-            files.append((min(iterations), times))
+            files.append((min(iterations), times, path))
+    if not files:
+        return 1, None, None
     files.sort(key=lambda f: f[0])
     total = 0.0
-    for i, (_start, times) in enumerate(files):
+    for i, (_start, times, _path) in enumerate(files):
         ends = [e for e in (up_to, files[i + 1][0] - 1 if i + 1 < len(files) else None) if e is not None]
         end = min(ends, default=None)
         kept = [t for it, t in times if it is None or end is None or it <= end]
         total += (max(kept) - min(kept)) / 1e9
-    return (files[0][0] if files else 1), (total or None)
+    config = read_config(files[0][2]) or {}
+    resume = (config.get("train_cfg") or {}).get("resume")
+    return files[0][0], total or None, None if resume is None else str(resume)
 
 
 def segments(checkpoint: Path) -> tuple[list[dict], float | None]:
@@ -64,24 +69,14 @@ def segments(checkpoint: Path) -> tuple[list[dict], float | None]:
     one segment's is unknown): ``{"run", "iterations": [first, last], "wall_clock_s"}`` per run folder."""
     ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False)
     run_dir, last = checkpoint.parent, int(ckpt["iteration"])
-    provenance = run_dir / "provenance.json"
-    if provenance.is_file():  # a shipped policy: its own record
-        record = json.loads(provenance.read_text())
-        chain = record.get("segments") or [dict(run=str(Path(record["source"]).parent), iterations=[1, last],
-                                                 wall_clock_s=record.get("wall_clock_s"))]
-        return chain, record.get("wall_clock_s")
-    first, seconds = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
+    first, seconds, resume = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
     chain, total = [], 0.0
-    resume = ckpt["config"].get("resume")
-    if first > 1 and resume is not None:
-        try:
-            parent = find_checkpoint(str(resume), "resume")
-        except ConfigError:  # moved or deleted since: its time is unknown
-            chain, total = [dict(run=str(resume), iterations=[1, first - 1], wall_clock_s=None)], None
+    if first > 1:
+        folder = None if resume is None else source_run(resume, first - 1)
+        if folder is None or not (folder / f"model_{first - 1}.pt").is_file():  # moved or deleted since
+            chain, total = [dict(run=str(folder or resume), iterations=[1, first - 1], wall_clock_s=None)], None
         else:
-            if parent.parent.resolve() != run_dir.resolve():
-                at = parent.parent / f"model_{first - 1}.pt"
-                chain, total = segments(at if at.is_file() else parent)
+            chain, total = segments(folder / f"model_{first - 1}.pt")
     chain = chain + [dict(run=str(run_dir), iterations=[first, last], wall_clock_s=seconds)]
     return chain, None if total is None or seconds is None else total + seconds
 

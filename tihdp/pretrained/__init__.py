@@ -52,3 +52,31 @@ def resolve(value: str, field: str = "checkpoint") -> Path:
         shipped = ", ".join(available()) or "none"
         raise ConfigError(field, f"no shipped policy {PREFIX}/{method}/seed{seed}; shipped: {shipped}")
     return path
+
+
+def source_run(value: str, iteration: int) -> Path | None:
+    """The training run folder in which the checkpoint a ``resume=`` value named had reached ``iteration``.
+
+    A run folder is itself, a ``.pt`` file its folder; a shipped policy (by name or path) is the run its
+    ``provenance.json`` lists for that iteration (its ``segments``, else its ``source``), so a run resumed from a
+    shipped policy still finds its start after that policy is replaced by a longer run of the same lineage. None
+    where the value or the iteration cannot be traced.
+    """
+    import json
+
+    try:
+        path = resolve(value, "resume") if is_pretrained(value) else Path(value).expanduser()
+    except ConfigError:
+        return None
+    folder = path if path.is_dir() else path.parent
+    record_file = folder / "provenance.json"
+    if not record_file.is_file():
+        return folder if folder.is_dir() else None
+    record = json.loads(record_file.read_text())
+    for segment in record.get("segments") or []:
+        first, last = segment["iterations"]
+        if first <= iteration <= last:
+            return Path(segment["run"])
+    if record.get("iteration") == iteration and record.get("source"):
+        return Path(record["source"]).parent
+    return None
