@@ -6,12 +6,15 @@ resume in the same folder: read in order, later values win). The x axis is the i
 ``Train/mean_episode_return``: pi_hi's episode return, the team reward of eq 7 summed over an episode, averaged over
 the last 200 finished episodes. Runs are grouped by ``(task.name, method.name)``; a group's line is the mean over its
 seeds and the band their min-max (or +-1 std), up to the last iteration every seed of the group reached.
+A run resumed into a new folder (``resume=`` another run, or a shipped policy traced to its run through its
+provenance.json) continues the curve of that run when both are given: one line per lineage, not two.
 
     tihdp-plot curves runs/table3/train -o docs/figures/fig5_curves.png
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import warnings
@@ -38,6 +41,8 @@ class TrainRun:
     steps_per_iteration: int
     iterations: np.ndarray
     values: np.ndarray
+    continues: Path | None = None
+    """The run folder this run resumed from, where that was another folder (see :func:`join_resumed`)."""
 
 
 def _mcap_files(run_dir: Path) -> list[Path]:
@@ -104,7 +109,46 @@ def load_run(run_dir: Path, tag: str = DEFAULT_TAG) -> TrainRun:
         raise PlotInputError("--tag", f"{tag!r} is not logged in {run_dir}; available: {shown or 'no scalars yet'}")
     iterations = np.asarray(sorted(series))
     return TrainRun(run_dir, task, method, int(cfg.get("seed", 0)), steps, iterations,
-                    np.asarray([series[i] for i in iterations], dtype=float))
+                    np.asarray([series[i] for i in iterations], dtype=float),
+                    _continues(run_dir, int(iterations[0])))
+
+
+def _continues(run_dir: Path, first: int) -> Path | None:
+    """Where the run in ``run_dir`` came from when its first segment resumed another folder's checkpoint."""
+    from tihdp.pretrained import source_run
+
+    logs = _mcap_files(run_dir)
+    resume = ((read_config(logs[0]) or {}).get("train_cfg") or {}).get("resume") if logs else None
+    if resume is None or first <= 1:
+        return None
+    folder = source_run(str(resume), first - 1)
+    return None if folder is None or folder.resolve() == run_dir.resolve() else folder
+
+
+def join_resumed(runs: list[TrainRun]) -> list[TrainRun]:
+    """One run per lineage: a run that continues another of ``runs`` (same task, method, seed and steps per
+    iteration) takes that run's curve up to its own first iteration, and the run it continued is dropped."""
+    by_path = {run.path.resolve(): run for run in runs}
+    continued: set[Path] = set()
+
+    def parent_of(run: TrainRun) -> TrainRun | None:
+        parent = by_path.get(run.continues.resolve()) if run.continues is not None else None
+        same = parent is not None and (parent.task, parent.method, parent.seed, parent.steps_per_iteration) == (
+            run.task, run.method, run.seed, run.steps_per_iteration)
+        return parent if same else None
+
+    def curve(run: TrainRun, seen: frozenset) -> tuple[np.ndarray, np.ndarray]:
+        parent = parent_of(run)
+        if parent is None or parent.path.resolve() in seen:
+            return run.iterations, run.values
+        continued.add(parent.path.resolve())
+        iterations, values = curve(parent, seen | {run.path.resolve()})
+        before = iterations < run.iterations[0]
+        return np.concatenate([iterations[before], run.iterations]), np.concatenate([values[before], run.values])
+
+    joined = [dataclasses.replace(run, iterations=it, values=v)
+              for run in runs for it, v in [curve(run, frozenset())]]
+    return [run for run in joined if run.path.resolve() not in continued]
 
 
 def group_curve(runs: list[TrainRun], smooth: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -131,7 +175,7 @@ def curves_figure(runs: list[TrainRun], path: str | os.PathLike[str], tag: str =
                   smooth: int = 1, dpi: int = 150) -> Path:
     """Write the learning-curve figure of ``runs`` to ``path``."""
     groups: dict[tuple[str, str], list[TrainRun]] = {}
-    for run in runs:
+    for run in join_resumed(runs):
         groups.setdefault((run.task, run.method), []).append(run)
     tasks = {task for task, _ in groups}
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
