@@ -4,6 +4,9 @@
 #   tihdp-train -m suite=table3_train hydra/launcher=slurm      # one SLURM job per run (conf/hydra/launcher/)
 # Each run writes <sweep dir>/<job>_<method>_seed<s>/ (config, checkpoints, train.mcap); a run cut short
 # continues with tihdp-train resume=<that dir>.
+# 900 iterations (3.69 M env steps a run) is the budget of the shipped policies (docs/results.md).
+algo:
+  max_iterations: 900
 hydra:
   sweeper:
     params:

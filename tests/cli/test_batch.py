@@ -6,12 +6,16 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import asdict
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
+from tihdp.config.schema import MethodConfig
 from tihdp.config.store import register_configs
+from tihdp.config.validate import to_typed
 from tihdp.paths import config_dir
 
 LAUNCHERS = {
@@ -58,11 +62,16 @@ def test_table3_suite_evaluates_every_shipped_policy():
 
     listed = composed("eval", ["suite=table3"]).hydra.sweeper.params.checkpoint.split(",")
     assert sorted(listed) == available()  # a newly shipped seed is in the suite, and the suite names no other
+    budget = composed("train", ["suite=table3_train"]).algo.max_iterations  # what the training suite reproduces
     for name in listed:
         _, method, seed = name.split("/")
         provenance = json.loads((resolve(name).parent / "provenance.json").read_text())
         assert (provenance["method"], f"seed{provenance['seed']}") == (method, seed)
-        assert provenance["task"] == "paper_2L1M1H_3R" and provenance["iteration"] == 450
+        assert provenance["task"] == "paper_2L1M1H_3R" and provenance["iteration"] == budget
+        assert [s["iterations"][1] for s in provenance["segments"]][-1] == budget and provenance["wall_clock_s"]
+        trained = torch.load(resolve(name), map_location="cpu", weights_only=False)["config"]["method"]
+        shipped_config = to_typed(composed("train", [f"method={method}"]).method, MethodConfig, "method")
+        assert trained == asdict(shipped_config)  # tihdp-train -m suite=table3_train trains these methods as shipped
 
 
 def cli(module, args, cwd, timeout=300):
