@@ -61,3 +61,13 @@ def test_a_shipped_policy_is_traced_to_its_run_and_an_in_place_resume_is_one_run
     _run(in_place, range(3, 6), [30, 40, 50], resume=str(in_place), file_name="train-1.mcap")
     run = load_run(in_place)
     assert run.continues is None and run.values.tolist() == [1, 2, 30, 40, 50]  # the later file wins
+
+
+def test_smoothing_leaves_iterations_before_the_first_episode_empty(tmp_path):
+    from tihdp.plots.curves import group_curve
+
+    nan = float("nan")
+    run = load_run(_run(tmp_path / "run", range(1, 7), [nan, nan, nan, 2.0, 4.0, 6.0]))
+    steps, values = group_curve([run], smooth=2)
+    assert steps.tolist() == [32, 48, 64, 80, 96]  # iterations 2-6 x 16 env steps
+    assert np.isnan(values[0, :2]).all() and values[0, 2:].tolist() == [2.0, 3.0, 5.0]

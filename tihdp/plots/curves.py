@@ -157,10 +157,12 @@ def group_curve(runs: list[TrainRun], smooth: int = 1) -> tuple[np.ndarray, np.n
     for run in runs[1:]:
         common = np.intersect1d(common, run.iterations)
     values = np.stack([run.values[np.searchsorted(run.iterations, common)] for run in runs])
-    if smooth > 1:
-        kernel = np.ones(smooth) / smooth
-        values = np.stack([np.convolve(np.nan_to_num(v, nan=np.nanmean(v) if np.isfinite(v).any() else 0.0),
-                                       kernel, mode="valid") for v in values])
+    if smooth > 1:  # trailing mean over the finite values of each window; a window with none stays NaN
+        kernel = np.ones(smooth)
+        finite = np.isfinite(values)
+        total = np.stack([np.convolve(v, kernel, mode="valid") for v in np.where(finite, values, 0.0)])
+        count = np.stack([np.convolve(f, kernel, mode="valid") for f in finite.astype(float)])
+        values = np.where(count > 0, total / np.maximum(count, 1.0), np.nan)
         common = common[smooth - 1:]
     return common * runs[0].steps_per_iteration, values
 
