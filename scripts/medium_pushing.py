@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tihdp.control.commands import COMMAND_NAMES
-from tihdp.logs import list_episodes, read_episode
+from tihdp.logs import read_episodes
 
 FORWARD = COMMAND_NAMES.index("forward/none")
 
@@ -31,8 +31,7 @@ def summarise(path: Path, contact: float) -> dict[str, float]:
     by_class = np.zeros(3)
     steps = shared = 0
     lateral, speed, straight, displacement = [], [], [], []
-    for e in list_episodes(path):
-        ep = read_episode(path, e)
+    for ep in read_episodes(path):
         cls = np.asarray(ep.object_class)
         target = np.asarray(ep.target)[:-1]  # (T, N), -1 where none
         command = np.asarray(ep.command)[:-1]

@@ -27,8 +27,7 @@ def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
     mod = load_script("medium_pushing")
     ep = episode()
     ep.command[:5, 0] = mod.FORWARD  # robot 0 drives straight for half the episode
-    monkeypatch.setattr(mod, "list_episodes", lambda path: [0])
-    monkeypatch.setattr(mod, "read_episode", lambda path, e: ep)
+    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
     s = mod.summarise(Path("x.mcap"), contact=0.45)
     assert (s["light"], s["medium"], s["heavy"]) == pytest.approx((1 / 3, 2 / 3, 0.0))
     assert s["shared"] == 1.0 and s["pair_steps"] == 1.0  # both robots target and touch the medium every step

@@ -18,7 +18,7 @@ import torch
 from tihdp.config import ScriptedPolicyConfig, load_physics, load_task
 from tihdp.control.scripted import ScriptedPusher
 from tihdp.eval.rollout import run_episodes
-from tihdp.logs import EpisodeRecorder, is_complete, list_episodes, read_episode, read_messages
+from tihdp.logs import EpisodeRecorder, is_complete, list_episodes, read_episode, read_episodes, read_messages
 from tihdp.logs.episode_schemas import EPISODES_TOPIC, OBJECTS_TOPIC, ROBOTS_TOPIC, SCENE_TOPIC
 from tihdp.logs.foxglove import foxglove_schema_problems
 from tihdp.logs.info import format_summary, summarize
@@ -127,6 +127,17 @@ def test_round_trip_same_values_as_the_rollout(recorded):
         read_episode(recorded.path, RECORD)  # ran, but beyond record=2
 
 
+def test_one_pass_reads_the_same_episodes(recorded):
+    every = list(read_episodes(recorded.path))
+    assert sorted(ep.episode for ep in every) == list(range(RECORD))
+    for ep in every:
+        ref = read_episode(recorded.path, ep.episode)
+        assert ep.complete and (ep.seed, ep.steps, ep.tcr, ep.ftcr) == (ref.seed, ref.steps, ref.tcr, ref.ftcr)
+        for name in ("robot_pose", "command", "target", "phi", "alpha", "beta", "object_pos", "delivered"):
+            assert np.array_equal(getattr(ep, name), getattr(ref, name), equal_nan=True), name
+        assert ep.meta == ref.meta
+
+
 def test_messages_validate_and_schemas_load_in_foxglove(recorded):
     from mcap.reader import make_reader
 
@@ -160,6 +171,7 @@ def test_truncated_file_reads_a_prefix_of_each_episode(recorded, tmp_path):
         part = tmp_path / f"cut{cut}.mcap"
         part.write_bytes(data[:cut])
         assert not is_complete(part)
+        assert [ep.episode for ep in read_episodes(part)] == [e for e in full if e in list_episodes(part)]
         for e in list_episodes(part):
             ep, ref = read_episode(part, e), full[e]
             k = len(ep.step)

@@ -7,8 +7,9 @@
 - ``reader.py``: :func:`read_messages`, :func:`read_scalars`, :func:`read_config`, :func:`read_metadata`,
   :func:`is_complete`; they also read a file whose writer was killed, up to its last complete chunk.
 - :class:`EpisodeRecorder` (``episodes.py``): evaluation episodes step by step (``tihdp-eval record=N``), with the
-  scene as Foxglove's ``foxglove.SceneUpdate`` (``scene.py``); :func:`read_episode` / :func:`list_episodes`
-  (``episode_reader.py``) load them as numpy arrays. ``python -m tihdp.logs.info FILE`` summarises any file.
+  scene as Foxglove's ``foxglove.SceneUpdate`` (``scene.py``); :func:`read_episode` / :func:`read_episodes` /
+  :func:`list_episodes` (``episode_reader.py``) load them as numpy arrays. ``python -m tihdp.logs.info FILE``
+  summarises any file.
 - :func:`to_jsonable` (``jsonable.py``): configs, tensors, dataclasses to strict-JSON-safe values.
 - :func:`foxglove_schema_problems` (``foxglove.py``): why Foxglove would refuse a JSON Schema (checked on register).
 
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from tihdp.logs.episode_reader import EpisodeData, list_episodes, read_episode
+from tihdp.logs.episode_reader import EpisodeData, list_episodes, read_episode, read_episodes
 from tihdp.logs.episodes import EpisodeRecorder
 from tihdp.logs.foxglove import foxglove_schema_problems
 from tihdp.logs.jsonable import to_jsonable
@@ -40,6 +41,7 @@ __all__ = [
     "list_episodes",
     "read_config",
     "read_episode",
+    "read_episodes",
     "read_messages",
     "read_metadata",
     "read_scalars",

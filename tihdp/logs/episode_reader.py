@@ -5,6 +5,8 @@
     ep = read_episode("runs/eval/tiny/<time>/episodes.mcap", 0)
     ep.robot_pose.shape                                          # (T + 1, N, 3): steps 0 .. T
     ep.phi[:, 0]                                                 # robot 0's priorities (T + 1, M); NaN if none
+    for ep in read_episodes("runs/eval/tiny/<time>/episodes.mcap"):  # all of them, in one pass over the file
+        ...
 
 Works on finished files and on files whose writer was killed (up to the last complete chunk): an episode cut off
 that way comes back with the steps written so far and ``complete=False``.
@@ -13,8 +15,8 @@ that way comes back with the steps written so far and ``complete=False``.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -96,36 +98,66 @@ def list_episodes(path: str | os.PathLike[str]) -> list[int]:
 
 
 def read_episode(path: str | os.PathLike[str], episode: int = 0) -> EpisodeData:
-    """Episode ``episode`` of an ``episodes.mcap`` file as arrays (see :class:`EpisodeData`).
+    """Episode ``episode`` of an ``episodes.mcap`` file as arrays (see :class:`EpisodeData`). Each call reads the
+    whole file: to go through many episodes, use :func:`read_episodes`.
 
     Raises:
         FileNotFoundError: ``path`` does not exist.
         KeyError: the file holds no step of that episode; the message lists the recorded ones.
     """
-    robots: dict[int, dict[str, Any]] = {}
-    objects: dict[int, dict[str, Any]] = {}
-    events: dict[str, dict[str, Any]] = {}
+    messages: tuple[dict, dict, dict] = ({}, {}, {})
     recorded: set[int] = set()
     for topic, _time, msg in read_messages(path, (ROBOTS_TOPIC, OBJECTS_TOPIC, EPISODES_TOPIC)):
         e = int(msg["episode"])
         recorded.add(e)
-        if e != episode:
-            continue
-        if topic == ROBOTS_TOPIC:
-            robots[int(msg["step"])] = msg
-        elif topic == OBJECTS_TOPIC:
-            objects[int(msg["step"])] = msg
-        else:
-            events[msg["event"]] = msg
-    steps = sorted(set(robots) & set(objects))
-    if not steps:
+        if e == episode:
+            _file(messages, topic, msg)
+    data = _episode(episode, *messages, read_metadata(path).get(METADATA_NAME, {}))
+    if data is None:
         have = ", ".join(map(str, sorted(recorded))) or "none"
         raise KeyError(f"episode {episode} is not recorded in {os.fspath(path)} (recorded: {have})")
+    return data
+
+
+def read_episodes(path: str | os.PathLike[str]) -> Iterator[EpisodeData]:
+    """Every episode of an ``episodes.mcap`` file, in one pass over it: each episode as soon as its end record is
+    read (the order in which episodes ended), then those the file holds no end of (cut off), by index. Only the
+    episodes under way are held in memory."""
+    meta = read_metadata(path).get(METADATA_NAME, {})
+    pending: dict[int, tuple[dict, dict, dict]] = {}
+    for topic, _time, msg in read_messages(path, (ROBOTS_TOPIC, OBJECTS_TOPIC, EPISODES_TOPIC)):
+        e = int(msg["episode"])
+        _file(pending.setdefault(e, ({}, {}, {})), topic, msg)
+        if topic == EPISODES_TOPIC and msg["event"] == "end":
+            data = _episode(e, *pending.pop(e), meta)
+            if data is not None:
+                yield data
+    for e in sorted(pending):
+        data = _episode(e, *pending[e], meta)
+        if data is not None:
+            yield data
+
+
+def _file(messages: tuple[dict, dict, dict], topic: str, msg: dict) -> None:
+    """Put one message of an episode in its place: robots and objects by step, events by name."""
+    robots, objects, events = messages
+    if topic == ROBOTS_TOPIC:
+        robots[int(msg["step"])] = msg
+    elif topic == OBJECTS_TOPIC:
+        objects[int(msg["step"])] = msg
+    else:
+        events[msg["event"]] = msg
+
+
+def _episode(episode: int, robots: dict, objects: dict, events: dict, meta: dict) -> EpisodeData | None:
+    """One episode's messages as :class:`EpisodeData`; None when it has no complete step."""
+    steps = sorted(set(robots) & set(objects))
+    if not steps:
+        return None
     end = events.get("end")
     if end is not None and steps[-1] != int(end["steps"]):
         end = None  # the end record made it to the file, but not every step before it
-    return _arrays(episode, steps, robots, objects, events.get("start") or end, end,
-                   read_metadata(path).get(METADATA_NAME, {}))
+    return _arrays(episode, steps, robots, objects, events.get("start") or end, end, meta)
 
 
 def _arrays(episode: int, steps: list[int], robots: dict, objects: dict, start, end, meta) -> EpisodeData:
