@@ -106,7 +106,7 @@ def test_full_episodes_through_the_protocol_give_the_eval_tcr(which, exports, en
 
 
 def test_the_shipped_policy_through_the_protocol(env_of, tmp_path):
-    """The shipped TIHDP policy (150 iterations): exported, one full 400-step episode through the protocol."""
+    """The shipped TIHDP policy: exported, one full episode (up to 400 steps) through the protocol."""
     from tihdp.export import export_checkpoint
     from tihdp.pretrained import available, resolve
 
