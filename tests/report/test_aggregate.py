@@ -124,3 +124,14 @@ def test_table3_row_beside_the_paper():
     assert paper.strip() == "paper:  TCR 0.791                  FTCR 0.335"
     assert table3_row(dict(task="paper_3L1M1H_3R", method="two_layer_global", per_episode=episodes)) is None
     assert table3_row(dict(task="tiny", method="tihdp", per_episode=episodes)) is None
+
+
+def test_load_evals_follows_symlinked_cells_and_stops_at_a_loop(tmp_path):
+    write_eval(tmp_path / "runs" / "a", "paper_2L1M1H_3R", "tihdp", 0, [1.0])
+    write_eval(tmp_path / "runs" / "b", "paper_2L1M1H_3R", "tihdp", 1, [0.0])
+    picked = tmp_path / "picked"
+    picked.mkdir()
+    (picked / "a").symlink_to(tmp_path / "runs" / "a")  # a hand-picked set of cells, as links
+    (picked / "loop").symlink_to(picked)
+    evaluated, _ = load_evals(picked)
+    assert [e["train_seed"] for e in evaluated] == [0]

@@ -9,6 +9,7 @@ ordinary bootstrap over episodes. Replicates are seeded: the same files give the
 from __future__ import annotations
 
 import json
+import os
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -65,6 +66,21 @@ def bootstrap_ci(groups: list[np.ndarray], num_resamples: int = 10_000, level: f
     return float(lo), float(hi)
 
 
+def _eval_files(root: Path) -> list[Path]:
+    """Every ``eval.json`` under ``root``, sorted, following symlinked folders (each real folder once, so a link
+    back up the tree ends instead of looping)."""
+    found, seen = [], set()
+    for folder, subfolders, names in os.walk(root, followlinks=True):
+        real = os.path.realpath(folder)
+        if real in seen:
+            subfolders[:] = []
+            continue
+        seen.add(real)
+        if "eval.json" in names:
+            found.append(Path(folder) / "eval.json")
+    return sorted(found)
+
+
 def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
     """Every ``eval.json`` under the given folders (or the files themselves).
 
@@ -79,7 +95,7 @@ def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
         if root.is_file():
             files.append(root)
         elif root.is_dir():
-            files.extend(sorted(root.rglob("eval.json")))
+            files.extend(_eval_files(root))
         else:
             raise FileNotFoundError(f"no such file or folder: {root}")
     if not files:
