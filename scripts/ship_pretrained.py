@@ -64,11 +64,13 @@ def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int,
     return files[0][0], total or None, None if resume is None else str(resume)
 
 
-def segments(checkpoint: Path) -> tuple[list[dict], float | None]:
+def segments(checkpoint: Path, iteration: int | None = None) -> tuple[list[dict], float | None]:
     """The training segments a checkpoint descends from, oldest first, and their wall-clock in seconds (None when
-    one segment's is unknown): ``{"run", "iterations": [first, last], "wall_clock_s"}`` per run folder."""
-    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False)
-    run_dir, last = checkpoint.parent, int(ckpt["iteration"])
+    one segment's is unknown): ``{"run", "iterations": [first, last], "wall_clock_s"}`` per run folder.
+    ``iteration`` is the checkpoint's, where the caller has already loaded it."""
+    if iteration is None:
+        iteration = int(torch.load(checkpoint, map_location="cpu", weights_only=False)["iteration"])
+    run_dir, last = checkpoint.parent, iteration
     first, seconds, resume = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
     chain, total = [], 0.0
     if first > 1:
@@ -100,7 +102,7 @@ def main() -> int:
         print(f"error: {dest} exists; pass --force to replace it", file=sys.stderr)
         return 2
     run_dir = path.parent
-    chain, seconds = segments(path)
+    chain, seconds = segments(path, int(ckpt["iteration"]))
     git = json.loads((run_dir / "git.json").read_text()) if (run_dir / "git.json").is_file() else None
     overrides = run_dir / ".hydra" / "overrides.yaml"
     provenance = dict(

@@ -14,6 +14,7 @@ Names:
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -62,8 +63,6 @@ def source_run(value: str, iteration: int) -> Path | None:
     shipped policy still finds its start after that policy is replaced by a longer run of the same lineage. None
     where the value or the iteration cannot be traced.
     """
-    import json
-
     try:
         path = resolve(value, "resume") if is_pretrained(value) else Path(value).expanduser()
     except ConfigError:
