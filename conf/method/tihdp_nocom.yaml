@@ -3,3 +3,4 @@ name: tihdp_nocom
 allocation: priority
 communicate: false
 k_phi: 0.1
+partner_target: false  # o_lo + 1 feature: nearest robot pursues the same l* (not in the paper; docs/method.md)

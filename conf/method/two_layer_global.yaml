@@ -4,3 +4,4 @@ name: two_layer_global
 allocation: global
 communicate: false
 k_phi: 0.1             # unused
+partner_target: false  # o_lo + 1 feature: nearest robot pursues the same l* (not in the paper; docs/method.md)

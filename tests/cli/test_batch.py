@@ -71,7 +71,9 @@ def test_table3_suite_evaluates_every_shipped_policy():
         assert [s["iterations"][1] for s in provenance["segments"]][-1] == budget and provenance["wall_clock_s"]
         trained = torch.load(resolve(name), map_location="cpu", weights_only=False)["config"]["method"]
         shipped_config = to_typed(composed("train", [f"method={method}"]).method, MethodConfig, "method")
-        assert trained == asdict(shipped_config)  # tihdp-train -m suite=table3_train trains these methods as shipped
+        # tihdp-train -m suite=table3_train trains these methods as shipped (keys added since: at their defaults)
+        assert asdict(to_typed(trained, MethodConfig, "method")) == asdict(shipped_config)
+        assert set(trained) <= set(asdict(shipped_config))
 
 
 def cli(module, args, cwd, timeout=300):

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from tihdp.control.observation import OBS_LO_DIM, robot_control_obs
+from tihdp.control.observation import OBS_LO_DIM, lo_obs_dim, robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
 from tihdp.sim.state import TransportState
 
@@ -57,6 +57,25 @@ def test_o_lo_is_ego_centric():
     assert r0[16] == 1.0  # a mate exists
     torch.testing.assert_close(r0[17:19], torch.tensor([1.0, 0.0]), atol=1e-6, rtol=0)  # target ahead
     torch.testing.assert_close(r0[19:21], torch.tensor([1.0, 1.0]), atol=1e-6, rtol=0)  # goal ahead-left
+
+
+def test_partner_feature_flags_a_nearest_robot_with_the_same_target():
+    # robots 0 and 1 are each other's nearest and both target object 1 -> 1, 1. Robot 2 targets object 0; its
+    # nearest is robot 1 (0.45 m against 0.55 m) -> 0. Robot 3 targets object 1, its nearest is robot 2 -> 0.
+    # Robot 4 has no target -> 0
+    s = state(robot_pose=[[0, 0, 0], [0.3, 0, 0], [0.75, 0, 0], [1.3, 0, 0], [5, 5, 0]], robot_vel=[[0, 0, 0]] * 5,
+              object_pos=[[1, 1], [2, 2]], object_vel=[[0, 0]] * 2, goal_pos=[[3, 3], [4, 4]])
+    target = torch.tensor([[1, 1, 0, 1, 1]])
+    has = torch.tensor([[True, True, True, True, False]])
+    last = torch.zeros(1, 5, dtype=torch.long)
+    plain = robot_control_obs(s, target, has, last)
+    o = robot_control_obs(s, target, has, last, partner_target=True)
+    assert o.shape == (1, 5, lo_obs_dim(True)) == (1, 5, OBS_LO_DIM + 1)
+    torch.testing.assert_close(o[..., :-1], plain)  # the paper's o_lo, one feature appended
+    assert o[0, :, -1].tolist() == [1.0, 1.0, 0.0, 0.0, 0.0]
+    # a nearest robot without a target does not count as sharing one, even where its stale index matches
+    has[0, 1] = False
+    assert robot_control_obs(s, target, has, last, partner_target=True)[0, 0, -1] == 0.0
 
 
 def test_delivery_term_pays_l_star_entering_and_charges_the_nearest_leaving():

@@ -83,6 +83,26 @@ def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
     env.close()
 
 
+def test_partner_target_widens_o_lo_in_training_and_in_the_loaded_policy(tmp_path):
+    from dataclasses import replace
+
+    from tihdp.control.observation import OBS_LO_DIM
+
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.method = replace(cfg.method, partner_target=True)
+    env = TransportVecEnv(task, cfg.physics, num_envs=2, num_workers=0, seed=1)
+    runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg, log_dir=str(tmp_path))
+    runner.learn(1, progress=lambda line: None)
+    assert runner.henv.observe_lo()["lo_actor"].shape == (6, OBS_LO_DIM + 1)
+    policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs=2)
+    assert policy.hierarchy.method.partner_target
+    policy.reset()
+    assert policy.act(env.reset()).shape == (2, 3)
+    env.close()
+
+
 def test_resume_restores_weights_optimiser_lr_iteration_and_rng(tmp_path):
     torch.manual_seed(0)
     task = load_task("paper_2L1M1H_3R", episode_length=6)

@@ -201,6 +201,8 @@ class MethodConfig:
     k_phi: float = _f(0.1, "k_phi of eq 4 (Table II: 0.1)", gt=0.0)
     signal_init_p: float = _f(0.5, "probability of alpha = 1 and of beta = 1 of an untrained pi_hi (priority "
                               "allocation; 0.5: no bias, the paper does not say)", gt=0.0)
+    partner_target: bool = _f(False, "o_lo gains a feature: 1 where the nearest other robot pursues the same "
+                              "target l* (not in the paper; not exportable)")
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:

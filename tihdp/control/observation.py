@@ -18,6 +18,11 @@ OBS_LO_DIM = NUM_COMMANDS + 3 + 5 + 7 + 4
 target (pos 2, goal 2, vel 2, present 1), nearest object (pos 2, vel 2)."""
 
 
+def lo_obs_dim(partner_target: bool = False) -> int:
+    """Size of o_lo, with the optional partner feature (``method.partner_target``, not in the paper)."""
+    return OBS_LO_DIM + int(partner_target)
+
+
 def ego(vec: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     """Rotate world-frame planar vectors into each robot's heading frame.
 
@@ -45,7 +50,8 @@ def nearest_other_robot(robot_xy: torch.Tensor) -> tuple[torch.Tensor, torch.Ten
 
 
 def robot_control_obs(
-    state, target: torch.Tensor, has_target: torch.Tensor, last_command: torch.Tensor
+    state, target: torch.Tensor, has_target: torch.Tensor, last_command: torch.Tensor,
+    partner_target: bool = False,
 ) -> torch.Tensor:
     """o_lo for every robot.
 
@@ -54,9 +60,11 @@ def robot_control_obs(
         target: l*, the object each robot transports. Shape: (B, N) long.
         has_target: False where no untransported object is left. Shape: (B, N) bool.
         last_command: Previous command index of each robot. Shape: (B, N) long.
+        partner_target: Append one feature, 1 where the nearest other robot pursues the same l* (both having
+            one), else 0. Not in the paper's o_lo (``method.partner_target``, docs/method.md).
 
     Returns:
-        Shape: (B, N, OBS_LO_DIM).
+        Shape: (B, N, lo_obs_dim(partner_target)).
     """
     pos, yaw = state.robot_pose[..., :2], state.robot_pose[..., 2]
     own_v = torch.cat([ego(state.robot_vel[..., :2], yaw), state.robot_vel[..., 2:3]], -1)
@@ -73,4 +81,7 @@ def robot_control_obs(
         ego(z - pos, yaw) * flag, ego(goal - pos, yaw) * flag, ego(zdot, yaw) * flag, flag,
         ego(_pick(state.object_pos, near) - pos, yaw), ego(_pick(state.object_vel, near), yaw),
     ]
+    if partner_target:
+        same = (torch.gather(target, 1, mate) == target) & has_target & torch.gather(has_target, 1, mate) & has_mate
+        parts.append(same.unsqueeze(-1).float())
     return torch.cat(parts, -1)

@@ -124,6 +124,9 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path) -> dict:
     cfg = ckpt["config"]
     task = to_typed(cfg["task"], TaskConfig, "task")
     method = to_typed(cfg["method"], MethodConfig, "method")
+    if method.partner_target:
+        raise ConfigError("checkpoint", "was trained with method.partner_target=true, which tihdp-deploy does not "
+                          "run (robots do not share their targets l*); export one trained without it")
     policy = HierarchicalPolicy.from_checkpoint(checkpoint, task, num_envs=1)
     hi, lo = step_module(policy.actor_hi), step_module(policy.actor_lo)
     k, j, n, m = task.num_nearest_objects, task.num_nearest_robots, task.num_robots, task.num_objects

@@ -116,7 +116,7 @@ class Hierarchy:
 
     def observe_lo(self, state: TransportState) -> TensorDict:
         """pi_lo's actor and critic inputs for the current target."""
-        o_lo = robot_control_obs(state, self.target, self.has_target, self.last)
+        o_lo = robot_control_obs(state, self.target, self.has_target, self.last, self.method.partner_target)
         critic = torch.cat([o_lo, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
         return TensorDict({"lo_actor": self._flat(o_lo), "lo_critic": self._flat(critic)},
                           batch_size=[self.num_agents], device=self.device)
