@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from tihdp.control.observation import OBS_LO_DIM, lo_obs_dim, robot_control_obs
+from tihdp.control.observation import OBS_LO_DIM, robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
 from tihdp.sim.state import TransportState
 
@@ -70,7 +70,7 @@ def test_partner_feature_flags_a_nearest_robot_with_the_same_target():
     last = torch.zeros(1, 5, dtype=torch.long)
     plain = robot_control_obs(s, target, has, last)
     o = robot_control_obs(s, target, has, last, partner_target=True)
-    assert o.shape == (1, 5, lo_obs_dim(True)) == (1, 5, OBS_LO_DIM + 1)
+    assert o.shape == (1, 5, OBS_LO_DIM + 1)
     torch.testing.assert_close(o[..., :-1], plain)  # the paper's o_lo, one feature appended
     assert o[0, :, -1].tolist() == [1.0, 1.0, 0.0, 0.0, 0.0]
     # a nearest robot without a target does not count as sharing one, even where its stale index matches

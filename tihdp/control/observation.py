@@ -18,11 +18,6 @@ OBS_LO_DIM = NUM_COMMANDS + 3 + 5 + 7 + 4
 target (pos 2, goal 2, vel 2, present 1), nearest object (pos 2, vel 2)."""
 
 
-def lo_obs_dim(partner_target: bool = False) -> int:
-    """Size of o_lo, with the optional partner feature (``method.partner_target``, not in the paper)."""
-    return OBS_LO_DIM + int(partner_target)
-
-
 def ego(vec: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     """Rotate world-frame planar vectors into each robot's heading frame.
 
@@ -64,7 +59,7 @@ def robot_control_obs(
             one), else 0. Not in the paper's o_lo (``method.partner_target``, docs/method.md).
 
     Returns:
-        Shape: (B, N, lo_obs_dim(partner_target)).
+        Shape: (B, N, OBS_LO_DIM), one more with ``partner_target``.
     """
     pos, yaw = state.robot_pose[..., :2], state.robot_pose[..., 2]
     own_v = torch.cat([ego(state.robot_vel[..., :2], yaw), state.robot_vel[..., 2:3]], -1)
