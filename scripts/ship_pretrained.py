@@ -29,8 +29,8 @@ import torch
 
 from tihdp.cli.train import find_checkpoint
 from tihdp.config.validate import ConfigError
-from tihdp.logs import read_config, read_messages
-from tihdp.pretrained import ROOT, source_run
+from tihdp.logs import read_messages
+from tihdp.pretrained import ROOT, resumed_from
 
 
 def _log_times(path: Path) -> list[tuple[int | None, int]]:
@@ -38,9 +38,9 @@ def _log_times(path: Path) -> list[tuple[int | None, int]]:
     return [(msg.get("iteration") if isinstance(msg, dict) else None, t) for _topic, t, msg in read_messages(path)]
 
 
-def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int, float | None, str | None]:
+def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int, float | None, Path | None]:
     """One run folder's training logs (its train*.mcap): the first iteration they hold, their seconds of training
-    through iteration ``up_to`` (all without), and the ``resume=`` the folder's first segment started from.
+    through iteration ``up_to`` (all without), and the log of the folder's first segment (None without logs).
 
     A folder resumed in place has one file per start; where a later file starts at an iteration an earlier one
     already reached (a stop between checkpoints), the earlier file counts only up to there."""
@@ -59,9 +59,7 @@ def wall_clock_s(mcap_files: list[Path], up_to: int | None = None) -> tuple[int,
         end = min(ends, default=None)
         kept = [t for it, t in times if it is None or end is None or it <= end]
         total += (max(kept) - min(kept)) / 1e9
-    config = read_config(files[0][2]) or {}
-    resume = (config.get("train_cfg") or {}).get("resume")
-    return files[0][0], total or None, None if resume is None else str(resume)
+    return files[0][0], total or None, files[0][2]
 
 
 def segments(checkpoint: Path, iteration: int | None = None) -> tuple[list[dict], float | None]:
@@ -71,10 +69,10 @@ def segments(checkpoint: Path, iteration: int | None = None) -> tuple[list[dict]
     if iteration is None:
         iteration = int(torch.load(checkpoint, map_location="cpu", weights_only=False)["iteration"])
     run_dir, last = checkpoint.parent, iteration
-    first, seconds, resume = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
+    first, seconds, first_log = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
     chain, total = [], 0.0
     if first > 1:
-        folder = None if resume is None else source_run(resume, first - 1)
+        resume, folder = resumed_from(first_log, first) if first_log else (None, None)
         if folder is None or not (folder / f"model_{first - 1}.pt").is_file():  # moved or deleted since
             chain, total = [dict(run=str(folder or resume), iterations=[1, first - 1], wall_clock_s=None)], None
         else:

@@ -36,8 +36,8 @@ def test_resumed_in_place_counts_repeated_iterations_once(ship, tmp_path):
     # stopped at 10 after a checkpoint at 7, resumed from it: iterations 8-10 of the first file were lost
     _log(tmp_path / "train.mcap", 0, range(1, 11))
     _log(tmp_path / "train-1.mcap", 100, range(8, 13))
-    first, seconds, resume = ship.wall_clock_s(sorted(tmp_path.glob("train*.mcap")))
-    assert first == 1 and resume is None
+    first, seconds, first_log = ship.wall_clock_s(sorted(tmp_path.glob("train*.mcap")))
+    assert first == 1 and first_log == tmp_path / "train.mcap"
     assert seconds == pytest.approx(7 + 5)
     assert ship.wall_clock_s(sorted(tmp_path.glob("train*.mcap")), up_to=9)[1] == pytest.approx(7 + 2)
 

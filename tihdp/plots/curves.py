@@ -115,13 +115,10 @@ def load_run(run_dir: Path, tag: str = DEFAULT_TAG) -> TrainRun:
 
 def _continues(run_dir: Path, first: int) -> Path | None:
     """Where the run in ``run_dir`` came from when its first segment resumed another folder's checkpoint."""
-    from tihdp.pretrained import source_run
+    from tihdp.pretrained import resumed_from
 
     logs = _mcap_files(run_dir)
-    resume = ((read_config(logs[0]) or {}).get("train_cfg") or {}).get("resume") if logs else None
-    if resume is None or first <= 1:
-        return None
-    folder = source_run(str(resume), first - 1)
+    folder = resumed_from(logs[0], first)[1] if logs else None
     return None if folder is None or folder.resolve() == run_dir.resolve() else folder
 
 

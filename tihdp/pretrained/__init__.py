@@ -79,3 +79,15 @@ def source_run(value: str, iteration: int) -> Path | None:
     if record.get("iteration") == iteration and record.get("source"):
         return Path(record["source"]).parent
     return None
+
+
+def resumed_from(mcap: str | Path, first: int) -> tuple[str | None, Path | None]:
+    """Where a training log's segment came from, when it starts at iteration ``first`` > 1: the ``resume=`` value
+    of its ``/config`` record and the run folder that value traces to at iteration ``first - 1``
+    (:func:`source_run`; None where it cannot be traced). ``(None, None)`` for a segment that started fresh."""
+    from tihdp.logs import read_config
+
+    resume = ((read_config(mcap) or {}).get("train_cfg") or {}).get("resume")
+    if resume is None or first <= 1:
+        return None, None
+    return str(resume), source_run(str(resume), first - 1)
