@@ -116,12 +116,11 @@ def _main(cfg: DictConfig) -> None:
     run = parse(cfg)
     checkpoint = find_checkpoint(run.resume) if run.resume else None
     init = find_checkpoint(run.init, "init") if run.init else None
-    start = 0
+    start, saved = 0, None
     if checkpoint is not None:  # before anything is written to the run directory
         saved = torch.load(checkpoint, map_location="cpu", weights_only=False)
         check_resumable(saved["config"], run, checkpoint)
         start = int(saved["iteration"])
-        del saved  # the runner loads the weights itself
     from tihdp.learn.hierarchy import HierarchicalEnv
     from tihdp.learn.runner import HierarchicalRunner
     from tihdp.logs import McapLogWriter
@@ -145,8 +144,9 @@ def _main(cfg: DictConfig) -> None:
     try:
         henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device)
         runner = HierarchicalRunner(henv, run, log_dir=str(run_dir))
-        if checkpoint is not None:
-            runner.load(checkpoint)
+        if saved is not None:
+            runner.load(saved)
+            del saved
             print(f"resumed from {checkpoint} at iteration {runner.iteration}")
         if init is not None:  # a weight that does not fit is refused before anything is written
             print(init_run(runner, init))

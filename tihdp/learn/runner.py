@@ -233,9 +233,11 @@ class HierarchicalRunner:
             parts["loaded" if critic else "fresh"].append(f"{name} critic")
         return parts
 
-    def load(self, path: str | Path) -> dict:
-        """Restore everything :meth:`save` wrote; the next :meth:`learn` continues at the saved iteration."""
-        state = torch.load(path, map_location=self.device, weights_only=False)
+    def load(self, checkpoint: str | Path | dict) -> dict:
+        """Restore everything :meth:`save` wrote (a file, or its contents already loaded); the next :meth:`learn`
+        continues at the saved iteration."""
+        state = checkpoint if isinstance(checkpoint, dict) else torch.load(checkpoint, map_location=self.device,
+                                                                            weights_only=False)
         self.alg_hi.load(state["hi"], None, strict=True)
         self.alg_lo.load(state["lo"], None, strict=True)
         self.alg_hi.learning_rate = state["hi_learning_rate"]
