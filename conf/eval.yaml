@@ -18,6 +18,9 @@ checkpoint: null            # a trained policy: model_<it>.pt, its run dir, or a
 skip_unsupported: false     # true: a checkpoint that cannot run on the task writes eval.json {status: unsupported}
                             #   and exits 0, so that one cell of a batch suite does not stop the others
 record: 0                   # record the first N episodes step by step to <run dir>/episodes.mcap (docs/logging.md)
+actions: deterministic      # a checkpoint's actions: deterministic (each layer's most likely, as rsl-rl's inference
+                            #   policy) | sampled (both layers, as in training) | sampled_hi | sampled_lo; sampled
+                            #   episodes draw from their own seed, so the numbers still do not depend on num_envs
 
 hydra:
   callbacks:

@@ -57,6 +57,8 @@ def test_scenario_outside_the_repository(tmp_path):
         ("name: bad\nnum_robot: 3\n", ["task=bad"], "error: task.num_robot: unknown key; allowed: name, num_robots"),
         ("name: bad\n", ["task=bad", "task.num_nearest_robots=5"], "error: task.num_nearest_robots: J must be"),
         ("name: bad\n", ["task=bad", "+episods=2"], "error: episods: unknown key"),
+        ("name: bad\n", ["task=bad", "actions=greedy"], "error: actions: must be one of deterministic, sampled"),
+        ("name: bad\n", ["task=bad", "actions=sampled"], "error: actions: applies to a trained checkpoint= only"),
     ],
 )
 def test_bad_input_one_line_error(tmp_path, yaml_text, args, message):

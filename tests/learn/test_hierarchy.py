@@ -11,6 +11,7 @@ from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
 from tihdp.learn.hierarchy import HierarchicalEnv
 from tihdp.learn.policy import HierarchicalPolicy
 from tihdp.learn.runner import HierarchicalRunner
+from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
 
 METHODS = {
@@ -81,6 +82,30 @@ def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
     expected = h.commands(runner.alg_lo.actor(h.observe_lo()))  # pi_lo with the initial target
     assert expected.shape == (2, 3)
     env.close()
+
+
+@pytest.mark.parametrize("actions", ["sampled", "sampled_hi", "sampled_lo"])
+def test_sampled_actions_follow_each_episode_seed_alone(actions, tmp_path):
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    runner, env = make_runner(task, "tihdp", tmp_path)
+    runner.learn(1, progress=lambda line: None)
+    state = env.reset()
+    env.close()
+    row = TransportState(**{k: v[1:] for k, v in vars(state).items()})
+
+    def rollout(num_envs, seeds, at, actions=actions, steps=12):
+        policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs, actions)
+        policy.reset(torch.arange(num_envs), seeds)
+        return torch.stack([policy.act(at) for _ in range(steps)])  # the LSTM and priorities move on each step
+
+    pair = rollout(2, [5, 6], state)
+    assert torch.equal(pair[:, 1], rollout(1, [6], row)[:, 0])  # env 1's draws do not depend on env 0 beside it
+    assert torch.equal(pair, rollout(2, [5, 6], state))  # the same seeds, the same draws
+    assert not torch.equal(pair, rollout(2, [7, 8], state))  # other seeds, other draws
+    deterministic = rollout(2, [5, 6], state, "deterministic")
+    assert torch.equal(deterministic, rollout(2, [7, 8], state, "deterministic"))  # no draws at all
+    assert not torch.equal(pair, deterministic)
 
 
 def test_partner_target_widens_o_lo_in_training_and_in_the_loaded_policy(tmp_path):

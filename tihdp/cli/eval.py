@@ -45,10 +45,13 @@ def parse(cfg: DictConfig):
         raise ConfigError("policy.name", f"must be one of {', '.join(POLICIES)} (got {name!r})")
     policy = to_typed(policy_node, POLICIES[name], "policy")
     integers = ("episodes", "seed", "num_envs", "num_workers", "record")
-    top = top_level(cfg, ("task", "physics", "policy"), (*integers, "out", "checkpoint", "skip_unsupported"),
-                    integers)
+    top = top_level(cfg, ("task", "physics", "policy"),
+                    (*integers, "out", "checkpoint", "skip_unsupported", "actions"), integers)
     run = EvalConfig(task=task, physics=physics, policy=policy, **top)
     check_rules(run, "")
+    if run.actions != "deterministic" and not run.checkpoint:
+        raise ConfigError("actions", f"applies to a trained checkpoint= only; policy={run.policy.name} has no "
+                                     f"action distribution (got {run.actions!r}; leave it deterministic)")
     return run
 
 
@@ -58,7 +61,7 @@ def _main(cfg: DictConfig) -> dict:
     run = parse(cfg)
     num_envs = min(run.num_envs, run.episodes)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    identity = dict(task=run.task.name, method=None, checkpoint=None, train_seed=None)
+    identity = dict(task=run.task.name, method=None, checkpoint=None, train_seed=None, actions=run.actions)
     if run.checkpoint:
         import torch
 
@@ -70,7 +73,7 @@ def _main(cfg: DictConfig) -> dict:
         # simulation workers for the cores (measured: 1.7 ms against 20 ms per act on 2 cores)
         torch.set_num_threads(1)
         try:
-            controller = HierarchicalPolicy.from_checkpoint(path, run.task, num_envs)
+            controller = HierarchicalPolicy.from_checkpoint(path, run.task, num_envs, run.actions)
         except ConfigError as err:
             if not run.skip_unsupported:
                 raise

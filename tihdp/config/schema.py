@@ -165,6 +165,10 @@ class RandomPolicyConfig:
     name: str = _f("random", "policy name", choices=("random",))
 
 
+EVAL_ACTIONS = ("deterministic", "sampled", "sampled_hi", "sampled_lo")
+"""How a trained hierarchy picks each layer's action at evaluation (``tihdp-eval actions=``)."""
+
+
 @dataclass
 class EvalConfig:
     """``tihdp-eval``: roll a controller out on a scenario and report TCR / FTCR."""
@@ -183,6 +187,9 @@ class EvalConfig:
                                        "writes eval.json with status unsupported and exits 0 (for batch suites)")
     record: int = _f(0, "record the first N episodes step by step to <run dir>/episodes.mcap (0: none; at most "
                         "episodes)", ge=0)
+    actions: str = _f("deterministic", "how a checkpoint's layers pick actions: deterministic (most likely, as "
+                                       "rsl-rl's inference policy), sampled (both layers), sampled_hi, sampled_lo; "
+                                       "sampled ones draw from each episode's seed", choices=EVAL_ACTIONS)
 
 
 # ---------------------------------------------------------------------------------------------- learning

@@ -1,4 +1,10 @@
-"""A trained hierarchy as a controller: pi_hi -> task priority -> pi_lo, deterministic, batched over envs.
+"""A trained hierarchy as a controller: pi_hi -> task priority -> pi_lo, batched over envs.
+
+Each layer takes its most likely action by default, as rsl-rl's inference policy and the exports do
+(``actions="deterministic"``). ``actions`` may instead sample pi_hi's, pi_lo's or both layers' actions
+(``"sampled_hi"``, ``"sampled_lo"``, ``"sampled"``), as in training. Sampled draws come from one random stream per
+env, reseeded with each episode's seed at :meth:`HierarchicalPolicy.reset`, so an episode's trajectory still
+depends only on its seed, not on the number of envs run beside it.
 
 ``HierarchicalPolicy.from_checkpoint(path, task)`` rebuilds both actors from a :class:`HierarchicalRunner`
 checkpoint for any scenario the method supports: TIHDP and two_layer_local observe a fixed number of entities
@@ -13,8 +19,9 @@ from pathlib import Path
 import torch
 from rsl_rl.utils import resolve_callable
 
-from tihdp.config.schema import LayerConfig, MethodConfig, NetworkConfig, PPOConfig, TaskConfig
+from tihdp.config.schema import EVAL_ACTIONS, LayerConfig, MethodConfig, NetworkConfig, PPOConfig, TaskConfig
 from tihdp.config.validate import ConfigError
+from tihdp.learn.distributions import CategoricalDistribution
 from tihdp.learn.hierarchy import Hierarchy, hi_action_dim, hi_num_choices
 from tihdp.learn.models import model_cfgs
 from tihdp.sim.state import TransportState
@@ -33,16 +40,27 @@ def _actor(obs, prefix: str, num_actions: int, layer: LayerConfig, dist: str, ch
 
 
 class HierarchicalPolicy:
-    """Deterministic TIHDP (or baseline) controller: ``reset(env_ids, seeds)`` / ``act(state) -> commands``."""
+    """TIHDP (or baseline) controller: ``reset(env_ids, seeds)`` / ``act(state) -> commands``.
 
-    def __init__(self, hierarchy: Hierarchy, actor_hi, actor_lo, train_config: dict | None = None):
+    Args:
+        actions: One of :data:`~tihdp.config.schema.EVAL_ACTIONS` (see the module docstring).
+    """
+
+    def __init__(self, hierarchy: Hierarchy, actor_hi, actor_lo, train_config: dict | None = None,
+                 actions: str = "deterministic"):
+        if actions not in EVAL_ACTIONS:
+            raise ValueError(f"actions must be one of {', '.join(EVAL_ACTIONS)} (got {actions!r})")
         self.hierarchy, self.actor_hi, self.actor_lo = hierarchy, actor_hi, actor_lo
         self.train_config = train_config or {}
         """The resolved training config stored in the checkpoint (task, method, algo, seed)."""
+        self.actions = actions
+        self.sample_hi, self.sample_lo = actions in ("sampled", "sampled_hi"), actions in ("sampled", "sampled_lo")
+        self._streams = [torch.Generator().manual_seed(e) for e in range(hierarchy.num_envs)]
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, task: TaskConfig, num_envs: int) -> HierarchicalPolicy:
-        """Rebuild the actors of a checkpoint for ``num_envs`` envs of ``task``."""
+    def from_checkpoint(cls, path: str | Path, task: TaskConfig, num_envs: int,
+                        actions: str = "deterministic") -> HierarchicalPolicy:
+        """Rebuild the actors of a checkpoint for ``num_envs`` envs of ``task``; ``actions``: see ``EVAL_ACTIONS``."""
         ckpt = torch.load(path, map_location="cpu", weights_only=False)
         cfg = ckpt["config"]
         method = MethodConfig(**cfg["method"])
@@ -64,10 +82,15 @@ class HierarchicalPolicy:
                           ckpt["hi"]["actor_state_dict"])
         actor_lo = _actor(hierarchy.observe_lo(dummy), "lo", 1, _layer(cfg["algo"]["lo"]), "categorical", 9,
                           ckpt["lo"]["actor_state_dict"])
-        return cls(hierarchy, actor_hi, actor_lo, cfg)
+        return cls(hierarchy, actor_hi, actor_lo, cfg, actions)
 
     def reset(self, env_ids=None, seeds=None) -> None:
-        """Forget the given envs' priorities, last commands and LSTM state."""
+        """Forget the given envs' priorities, last commands and LSTM state; reseed their sampling streams with
+        ``seeds`` (their new episodes' seeds; without seeds, env e's stream restarts from e)."""
+        ids = (range(self.hierarchy.num_envs) if env_ids is None
+               else [int(e) for e in torch.as_tensor(env_ids).flatten()])
+        for e, s in zip(ids, ids if seeds is None else seeds, strict=True):
+            self._streams[e].manual_seed(int(s))
         self.hierarchy.reset(env_ids)
         if env_ids is None:
             self.actor_hi.reset()
@@ -78,10 +101,25 @@ class HierarchicalPolicy:
     def act(self, state: TransportState) -> torch.Tensor:
         """Commands of every robot for the current state. Shape: (num_envs, num_robots), long."""
         h = self.hierarchy
-        h.select(state, self.actor_hi(h.observe_hi(state)))
-        commands = h.commands(self.actor_lo(h.observe_lo(state)))
+        h.select(state, self._act(self.actor_hi, h.observe_hi(state), self.sample_hi))
+        commands = h.commands(self._act(self.actor_lo, h.observe_lo(state), self.sample_lo))
         h.last = commands
         return commands
+
+    def _act(self, actor, obs, sample: bool) -> torch.Tensor:
+        """The actor's most likely action, or one drawn from its distribution with each env's own stream."""
+        if not sample:
+            return actor(obs)
+        dist = actor.distribution
+        dist.update(actor.mlp(actor.get_latent(obs)))  # what forward(stochastic_output=True) samples from
+        categorical = isinstance(dist, CategoricalDistribution)
+        p = dist.probs if categorical else dist.mean  # (B * N, heads, categories) or (B * N, bits)
+        rows = p.shape[0] // len(self._streams)
+        shape = (rows, *p.shape[1:-1]) if categorical else (rows, *p.shape[1:])
+        u = torch.cat([torch.rand(shape, generator=g) for g in self._streams])
+        if categorical:  # inverse CDF: the first category whose cumulative probability exceeds u
+            return (p.cumsum(-1) <= u.unsqueeze(-1)).sum(-1).clamp(max=p.shape[-1] - 1).float()
+        return (u < p).float()
 
 
 def _dummy_state(num_envs: int, task: TaskConfig) -> TransportState:

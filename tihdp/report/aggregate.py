@@ -109,7 +109,11 @@ def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
 
 
 def _method(summary: dict) -> str:
-    return summary.get("method") or str(summary.get("policy", "?")).split(":")[0]
+    """The cell's column: the method, with its actions where they were not the deterministic ones (a sampled
+    evaluation is a column of its own, never pooled with the deterministic one)."""
+    method = summary.get("method") or str(summary.get("policy", "?")).split(":")[0]
+    actions = summary.get("actions", "deterministic")
+    return method if actions == "deterministic" else f"{method} ({actions})"
 
 
 def aggregate(evaluated: list[dict], num_resamples: int = 10_000) -> list[Cell]:
