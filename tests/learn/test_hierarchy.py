@@ -155,6 +155,25 @@ def test_resume_restores_weights_optimiser_lr_iteration_and_rng(tmp_path):
     env2.close()
 
 
+def test_resume_with_a_fixed_schedule_runs_at_the_configured_rate(tmp_path):
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    first, env = make_runner(task, "tihdp", tmp_path)
+    first.learn(2, progress=lambda line: None)
+    saved = first.alg_hi.learning_rate
+    assert saved != 3e-4  # the adaptive schedule moved it
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.hi.ppo = replace(cfg.algo.hi.ppo, schedule="fixed", learning_rate=1e-4)
+    second = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
+    second.load(tmp_path / "model_2.pt")
+    assert second.alg_hi.learning_rate == 1e-4 and second.alg_lo.learning_rate == first.alg_lo.learning_rate
+    second.learn(1, progress=lambda line: None)
+    assert [g["lr"] for g in second.alg_hi.optimizer.param_groups] == [1e-4]  # what Adam stepped with
+    env.close()
+
+
 def test_init_loads_actors_into_a_new_run_and_critics_where_the_global_state_fits(tmp_path):
     torch.manual_seed(0)
     source, env1 = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp", tmp_path)

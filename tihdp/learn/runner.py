@@ -240,8 +240,13 @@ class HierarchicalRunner:
                                                                             weights_only=False)
         self.alg_hi.load(state["hi"], None, strict=True)
         self.alg_lo.load(state["lo"], None, strict=True)
-        self.alg_hi.learning_rate = state["hi_learning_rate"]
-        self.alg_lo.learning_rate = state["lo_learning_rate"]
+        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
+            ppo = getattr(self.cfg.algo, name).ppo
+            # the adaptive schedule goes on from the saved rate; a fixed one runs at the configured rate, also
+            # where the saved run was adaptive (rsl-rl's optimizer state carries the saved rate: replaced here)
+            alg.learning_rate = state[f"{name}_learning_rate"] if ppo.schedule == "adaptive" else ppo.learning_rate
+            for group in alg.optimizer.param_groups:
+                group["lr"] = alg.learning_rate
         self.iteration, self.env_steps = state["iteration"], state["env_steps"]
         torch.set_rng_state(state["rng"]["torch"])
         np.random.set_state(state["rng"]["numpy"])
