@@ -135,6 +135,8 @@ def test_table3_row_beside_the_paper():
     assert paper.strip() == "paper:  TCR 0.791                  FTCR 0.335"
     assert table3_row(dict(task="paper_3L1M1H_3R", method="two_layer_global", per_episode=episodes)) is None
     assert table3_row(dict(task="tiny", method="tihdp", per_episode=episodes)) is None
+    sampled = table3_row(dict(task="paper_3L1M1H_3R", method="tihdp_nocom", actions="sampled", per_episode=episodes))
+    assert sampled.startswith("Table III  paper_3L1M1H_3R  TIHDP w/o com (sampled actions):  TCR 0.750")
 
 
 def test_load_evals_follows_symlinked_cells_and_stops_at_a_loop(tmp_path):

@@ -119,7 +119,9 @@ def table3_row(summary: dict) -> str | None:
     tcr = np.array([e["tcr"] for e in summary["per_episode"]])
     ftcr = np.array([e["ftcr"] for e in summary["per_episode"]])
     (tl, th), (fl, fh) = bootstrap_ci([tcr]), bootstrap_ci([ftcr])
-    title = f"Table III  {summary['task']}  {METHOD_TITLES[summary['method']]}"
+    actions = summary.get("actions", "deterministic")
+    title = (f"Table III  {summary['task']}  {METHOD_TITLES[summary['method']]}"
+             + ("" if actions == "deterministic" else f" ({actions} actions)"))
     return (f"{title}:  TCR {_fmt(tcr.mean())} [{_fmt(tl)}, {_fmt(th)}]  FTCR {_fmt(ftcr.mean())} "
             f"[{_fmt(fl)}, {_fmt(fh)}]  ({tcr.size} episodes, 95 % CI)\n"
             f"{'paper':>{len(title)}}:  TCR {_fmt(ref['tcr'])}                  FTCR {_fmt(ref['ftcr'])}")
