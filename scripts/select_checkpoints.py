@@ -24,6 +24,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from tihdp.report import load_evals
+from tihdp.report.aggregate import actions_of
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 
@@ -49,8 +50,8 @@ def choose(evaluated: list[dict], test_seeds: range | None = None) -> dict[str, 
         run = str(Path(summary["checkpoint"]).parent)
         runs[run][int(match.group(1))] = float(summary["tcr_mean"])
         episodes[run].add(len(summary["per_episode"]))
-    for key in ("task", "actions"):
-        values = {s.get(key, "deterministic") for s in evaluated}
+    for key, value_of in (("task", lambda s: s["task"]), ("actions", actions_of)):
+        values = {value_of(s) for s in evaluated}
         if len(values) > 1:
             raise ValueError(f"{key}: the evaluations mix {', '.join(sorted(map(str, values)))}; choose on one")
     return {run: dict(tcr=dict(sorted(tcr.items())), episodes=min(episodes[run]),

@@ -72,7 +72,7 @@ def segments(checkpoint: Path, iteration: int | None = None) -> tuple[list[dict]
     first, seconds, first_log = wall_clock_s(sorted(run_dir.glob("train*.mcap")), up_to=last)
     chain, total = [], 0.0
     if first > 1:
-        resume, folder = resumed_from(first_log, first) if first_log else (None, None)
+        resume, folder = resumed_from(first_log, first)  # first > 1: there is a log
         if folder is None or not (folder / f"model_{first - 1}.pt").is_file():  # moved or deleted since
             chain, total = [dict(run=str(folder or resume), iterations=[1, first - 1], wall_clock_s=None)], None
         else:

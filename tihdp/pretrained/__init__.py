@@ -87,7 +87,9 @@ def resumed_from(mcap: str | Path, first: int) -> tuple[str | None, Path | None]
     (:func:`source_run`; None where it cannot be traced). ``(None, None)`` for a segment that started fresh."""
     from tihdp.logs import read_config
 
+    if first <= 1:
+        return None, None
     resume = ((read_config(mcap) or {}).get("train_cfg") or {}).get("resume")
-    if resume is None or first <= 1:
+    if resume is None:
         return None, None
     return str(resume), source_run(str(resume), first - 1)

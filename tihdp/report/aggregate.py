@@ -108,11 +108,17 @@ def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
     return evaluated, unsupported
 
 
+def actions_of(summary: dict) -> str:
+    """How an evaluation's policy picked its actions (``tihdp-eval actions=``); files written before the field
+    existed were deterministic."""
+    return summary.get("actions", "deterministic")
+
+
 def _method(summary: dict) -> str:
     """The cell's column: the method, with its actions where they were not the deterministic ones (a sampled
     evaluation is a column of its own, never pooled with the deterministic one)."""
     method = summary.get("method") or str(summary.get("policy", "?")).split(":")[0]
-    actions = summary.get("actions", "deterministic")
+    actions = actions_of(summary)
     return method if actions == "deterministic" else f"{method} ({actions})"
 
 

@@ -111,7 +111,7 @@ def table3_row(summary: dict) -> str | None:
     95 % bootstrap intervals over its episodes, and the paper's. None when the paper has no such cell."""
     import numpy as np
 
-    from tihdp.report.aggregate import bootstrap_ci
+    from tihdp.report.aggregate import actions_of, bootstrap_ci
 
     ref = PAPER_TABLE3.get(summary.get("task"), {}).get(summary.get("method"))
     if ref is None:
@@ -119,7 +119,7 @@ def table3_row(summary: dict) -> str | None:
     tcr = np.array([e["tcr"] for e in summary["per_episode"]])
     ftcr = np.array([e["ftcr"] for e in summary["per_episode"]])
     (tl, th), (fl, fh) = bootstrap_ci([tcr]), bootstrap_ci([ftcr])
-    actions = summary.get("actions", "deterministic")
+    actions = actions_of(summary)
     title = (f"Table III  {summary['task']}  {METHOD_TITLES[summary['method']]}"
              + ("" if actions == "deterministic" else f" ({actions} actions)"))
     return (f"{title}:  TCR {_fmt(tcr.mean())} [{_fmt(tl)}, {_fmt(th)}]  FTCR {_fmt(ftcr.mean())} "
