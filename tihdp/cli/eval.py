@@ -47,6 +47,9 @@ def parse(cfg: DictConfig):
     integers = ("episodes", "seed", "num_envs", "num_workers", "record")
     top = top_level(cfg, ("task", "physics", "policy"),
                     (*integers, "out", "checkpoint", "skip_unsupported", "actions"), integers)
+    if task.mixture:
+        raise ConfigError("task.mixture", "applies to training only; an evaluation scenario has one composition "
+                                          f"(drop the {len(task.mixture)} entries)")
     run = EvalConfig(task=task, physics=physics, policy=policy, **top)
     check_rules(run, "")
     if run.actions != "deterministic" and not run.checkpoint:

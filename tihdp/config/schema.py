@@ -41,6 +41,14 @@ class ObjectMasses:
 
 
 @dataclass
+class ClassMix:
+    """Another class composition for a share of the training envs: same objects, other weights."""
+
+    objects: ObjectCounts = field(default_factory=ObjectCounts)
+    share: float = _f(0.25, "fraction of the training envs that use this composition", gt=0.0)
+
+
+@dataclass
 class LayoutConfig:
     """Reset layout of paper Sec. V-C / Fig. 4b: reference points spread evenly around three circles."""
 
@@ -64,11 +72,19 @@ class TaskConfig:
     layout: LayoutConfig = field(default_factory=LayoutConfig)
     num_nearest_objects: int = _f(3, "K, untransported objects in a robot's local view", ge=1)
     num_nearest_robots: int = _f(2, "J, other robots in a robot's local view", ge=0)
+    mixture: list[ClassMix] = field(
+        default_factory=list,
+        metadata={"doc": "training only: shares of the envs whose objects have other weight classes (same count)"},
+    )
 
     @property
     def num_objects(self) -> int:
         """M, the total number of objects."""
         return self.objects.light + self.objects.medium + self.objects.heavy
+
+    def mixture_counts(self, num_envs: int) -> list[int]:
+        """Envs of ``num_envs`` per ``mixture`` entry, in list order: ``round(share * num_envs)`` each."""
+        return [round(mix.share * num_envs) for mix in self.mixture]
 
     @property
     def num_transportable(self) -> int:
@@ -88,6 +104,15 @@ class TaskConfig:
             errors.append(
                 ("num_nearest_robots", f"J must be between 0 and the number of other robots ({self.num_robots - 1})")
             )
+        for k, mix in enumerate(self.mixture):
+            counts = mix.objects
+            if counts.light + counts.medium + counts.heavy != self.num_objects:
+                errors.append((f"mixture.{k}.objects", f"light + medium + heavy must equal the scenario's object "
+                               f"count ({self.num_objects}), so that every env has the same M"))
+            elif counts.light + counts.medium < 1:
+                errors.append((f"mixture.{k}.objects", "needs at least one light or medium object"))
+        if sum(mix.share for mix in self.mixture) >= 1.0:
+            errors.append(("mixture", "the shares must sum to less than 1: the scenario itself keeps the rest"))
         return errors
 
 

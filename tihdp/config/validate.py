@@ -9,9 +9,10 @@ line and exit with status 2.
 from __future__ import annotations
 
 import dataclasses
+import typing
 from typing import Any, TypeVar
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 T = TypeVar("T")
@@ -53,6 +54,7 @@ def to_typed(node: Any, schema: type[T], prefix: str) -> T:
         raise ConfigError(prefix, "is missing")
     if not isinstance(node, (dict, DictConfig)):
         raise ConfigError(prefix, f"must be a mapping of fields (got {node!r})")
+    _check_list_items(node, schema, prefix)
     base = OmegaConf.structured(schema)
     try:
         merged = OmegaConf.merge(base, node)
@@ -64,6 +66,22 @@ def to_typed(node: Any, schema: type[T], prefix: str) -> T:
         raise ConfigError(_join(prefix, key), _omegaconf_reason(err)) from None
     check_rules(obj, prefix)
     return obj
+
+
+def _check_list_items(node: Any, schema: type, prefix: str) -> None:
+    """Merge every item of a ``list[<dataclass>]`` field on its own first: OmegaConf's errors inside a list item
+    lose the item's path, and the message must name it (``task.mixture.0.shares: unknown key; ...``)."""
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        value = node.get(f.name) if isinstance(node, (dict, DictConfig)) else None
+        kind = hints[f.name]
+        if dataclasses.is_dataclass(kind) and isinstance(value, (dict, DictConfig)):
+            _check_list_items(value, kind, _join(prefix, f.name))
+        elif typing.get_origin(kind) is list and isinstance(value, (list, ListConfig)):
+            (item_type,) = typing.get_args(kind)
+            if dataclasses.is_dataclass(item_type):
+                for k, item in enumerate(value):
+                    to_typed(item, item_type, f"{_join(prefix, f.name)}.{k}")
 
 
 def _allowed(schema: type, dotted: str) -> str:
@@ -84,6 +102,11 @@ def check_rules(obj: Any, prefix: str) -> None:
         name = _join(prefix, f.name)
         if dataclasses.is_dataclass(value):
             check_rules(value, name)
+            continue
+        if isinstance(value, list):
+            for k, item in enumerate(value):
+                if dataclasses.is_dataclass(item):
+                    check_rules(item, f"{name}.{k}")
             continue
         meta = f.metadata
         if "choices" in meta and value not in meta["choices"]:

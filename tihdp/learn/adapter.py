@@ -35,12 +35,21 @@ def nearest_untransported(state: TransportState) -> tuple[torch.Tensor, torch.Te
 
 
 def episode_log(out) -> dict[str, torch.Tensor]:
-    """TCR, FTCR and length of the episodes that ended in a ``VecStep`` (empty when none did), for ``extras["log"]``."""
+    """TCR, FTCR and length of the episodes that ended in a ``VecStep`` (empty when none did), for ``extras["log"]``.
+
+    Where some envs hold another class composition (``task.mixture``), ``Episode/tcr_scenario`` is the TCR of
+    the ended episodes with env 0's composition, the scenario's own (absent in an iteration without one).
+    """
     done = out.done
     if not done.any():
         return {}
-    tcr = task_completion(out.state.delivered[done], out.state.object_class[done])
-    return {"Episode/tcr": tcr, "Episode/ftcr": (tcr >= 1.0).float(), "Episode/length": out.episode_step[done].float()}
+    classes = out.state.object_class
+    tcr = task_completion(out.state.delivered[done], classes[done])
+    log = {"Episode/tcr": tcr, "Episode/ftcr": (tcr >= 1.0).float(), "Episode/length": out.episode_step[done].float()}
+    scenario = (classes == classes[:1]).all(-1)
+    if not scenario.all() and (scenario & done).any():
+        log["Episode/tcr_scenario"] = tcr[scenario[done]]
+    return log
 
 
 def global_state(state: TransportState) -> torch.Tensor:

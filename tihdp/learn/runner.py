@@ -100,6 +100,7 @@ class HierarchicalRunner:
         self.env_steps = 0
         self.returns = deque(maxlen=200)
         self.tcr = deque(maxlen=200)
+        self.tcr_scenario = deque(maxlen=200)  # with task.mixture: the scenario's own envs only
         self._episode_return = torch.zeros(henv.env.num_envs)
         self.update_threads = UpdateThreads(algo.update_threads, os.cpu_count() or 1)
 
@@ -122,6 +123,8 @@ class HierarchicalRunner:
                 logs.setdefault(key, []).append(value.float().reshape(-1))
             if "Episode/tcr" in extras["log"]:
                 self.tcr.extend(extras["log"]["Episode/tcr"].tolist())
+            if "Episode/tcr_scenario" in extras["log"]:
+                self.tcr_scenario.extend(extras["log"]["Episode/tcr_scenario"].tolist())
         self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
@@ -174,6 +177,8 @@ class HierarchicalRunner:
                        "Loss/lo_learning_rate": self.alg_lo.learning_rate,
                        **{f"Loss/hi_{k}": v for k, v in loss_hi.items()},
                        **{f"Loss/lo_{k}": v for k, v in loss_lo.items()}}
+            if self.tcr_scenario:
+                scalars["Train/tcr_scenario"] = statistics.fmean(self.tcr_scenario)
             if self.writer is not None:
                 for tag, value in scalars.items():
                     self.writer.add_scalar(tag, float(value), self.iteration)

@@ -134,12 +134,37 @@ def base_drive(physics: PhysicsConfig) -> tuple[list[float], list[float]]:
 
 def object_masses(task: TaskConfig) -> np.ndarray:
     """Mass (kg) of every object in id order. Shape: (M,)."""
-    return np.array([getattr(task.mass, c) for c in WEIGHT_CLASSES for _ in range(getattr(task.objects, c))])
+    return class_masses(task, object_classes(task))
 
 
 def object_classes(task: TaskConfig) -> np.ndarray:
     """Weight class of every object in id order: 0 light, 1 medium, 2 heavy. Shape: (M,)."""
-    return np.array([k for k, c in enumerate(WEIGHT_CLASSES) for _ in range(getattr(task.objects, c))])
+    return _classes(task.objects)
+
+
+def _classes(counts) -> np.ndarray:
+    return np.array([k for k, c in enumerate(WEIGHT_CLASSES) for _ in range(getattr(counts, c))])
+
+
+def env_object_classes(task: TaskConfig, num_envs: int) -> np.ndarray:
+    """Weight class of every object of every env. Shape: (num_envs, M).
+
+    The envs of ``task.mixture`` come last, entry by entry (:meth:`TaskConfig.mixture_counts`); env 0 and the rest keep
+    the scenario's own composition. Without a mixture every row is :func:`object_classes`.
+    """
+    rows = [object_classes(task)] * num_envs
+    stop = num_envs
+    for mix, count in reversed(list(zip(task.mixture, task.mixture_counts(num_envs), strict=True))):
+        rows[stop - count:stop] = [_classes(mix.objects)] * count
+        stop -= count
+    if stop < 1:
+        raise ValueError(f"task.mixture: its shares leave no env of {num_envs} for the scenario itself")
+    return np.stack(rows)
+
+
+def class_masses(task: TaskConfig, classes: np.ndarray) -> np.ndarray:
+    """Mass (kg) of objects of the given classes (any shape), from ``task.mass``."""
+    return np.array([getattr(task.mass, c) for c in WEIGHT_CLASSES], dtype=np.float64)[classes]
 
 
 def add_disc_shapes(builder, physics: PhysicsConfig, mass: float) -> None:

@@ -54,6 +54,9 @@ class TransportEnv(BaseEnv):
     ):
         self.task_cfg = load_task(task) if isinstance(task, str) else task
         self.physics = load_physics(physics) if isinstance(physics, str) else physics
+        if self.task_cfg.mixture:
+            raise ValueError("task.mixture: not supported by the ManiSkill task, whose envs share one "
+                             "composition; train with the CPU vec env (TransportVecEnv)")
         if robot_uids is not None:
             raise ValueError("robot_uids: set by the scenario (task.num_robots), do not pass it")
         self._command_table = command_table(

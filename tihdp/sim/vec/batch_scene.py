@@ -44,11 +44,13 @@ class BatchScene:
     State is read into preallocated float32 arrays in each copy's own frame (the frame of the ManiSkill task):
     ``robot_pose`` / ``robot_vel`` Shape: (num_copies, N, 3), ``object_pos`` / ``object_vel``
     Shape: (num_copies, M, 2). Pass ``out`` (arrays of those names and shapes, e.g. numpy views of shared
-    memory) to have the state written there directly.
+    memory) to have the state written there directly. ``classes`` (Shape: (num_copies, M), default: the
+    scenario's composition in every copy) gives each copy's disc weight classes, and so their masses.
     """
 
     def __init__(self, task: TaskConfig, physics: PhysicsConfig, num_copies: int, spacing: float = SPACING,
-                 out: dict[str, np.ndarray] | None = None, isolate: bool = False):
+                 out: dict[str, np.ndarray] | None = None, isolate: bool = False,
+                 classes: np.ndarray | None = None):
         self.task, self.physics, self.num_copies = task, physics, num_copies
         n, m = task.num_robots, task.num_objects
         builders.apply_physx_settings(physics)
@@ -57,7 +59,9 @@ class BatchScene:
 
         self.isolate = isolate
         self._urdf = str(builders.robot_urdf(with_visuals=False))
-        self._masses = builders.object_masses(task)
+        if classes is None:
+            classes = np.broadcast_to(builders.object_classes(task), (num_copies, m))
+        self._masses = builders.class_masses(task, classes)  # (num_copies, M): a copy's discs may differ
         self.joints: list[list[list]] = []  # [copy][robot] -> 3 base joints
         self.robots: list[list] = []
         self.discs: list[list] = []
@@ -99,7 +103,7 @@ class BatchScene:
             joints.append(base)
         for l in range(self.task.num_objects):
             b = scene.create_actor_builder()
-            builders.add_disc_shapes(b, self.physics, float(self._masses[l]))
+            builders.add_disc_shapes(b, self.physics, float(self._masses[c, l]))
             b.set_initial_pose(builders.disc_pose((ox + 3.0 * l, oy + 30.0), self.physics))
             entity = b.build(name=f"object_{c}_{l}")
             discs.append(entity.find_component_by_type(physx.PhysxRigidDynamicComponent))

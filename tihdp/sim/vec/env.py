@@ -52,7 +52,8 @@ class TransportVecEnv:
     """E copies of one scenario on the CPU, stepped in parallel by ``num_workers`` processes.
 
     Args:
-        task: The scenario.
+        task: The scenario. With ``task.mixture`` the last copies hold discs of other weight classes
+            (:func:`~tihdp.sim.builders.env_object_classes`); ``object_class`` and ``object_mass`` have a row per copy.
         physics: The physics (same as the ManiSkill task's).
         num_envs: E, the number of copies.
         num_workers: Slices stepped in parallel; default one per core (at most E). The first slice runs in this
@@ -77,9 +78,9 @@ class TransportVecEnv:
         self.task, self.physics, self.autoreset = task, physics, autoreset
         self.num_envs, self.num_robots, self.num_objects = num_envs, task.num_robots, task.num_objects
         self.buf = SharedBuffers(num_envs, self.num_robots, self.num_objects)
-        self.object_class = torch.as_tensor(builders.object_classes(task)).expand(num_envs, -1).contiguous()
-        self.object_mass = torch.as_tensor(builders.object_masses(task), dtype=torch.float32).expand(
-            num_envs, -1).contiguous()
+        classes = builders.env_object_classes(task, num_envs)  # (E, M): task.mixture's envs come last
+        self.object_class = torch.as_tensor(classes)
+        self.object_mass = torch.as_tensor(builders.class_masses(task, classes), dtype=torch.float32)
         self._workers: list[tuple[mp.Process, object, int, int]] = []
         slices = max(num_workers, 1)
         bounds = [round(k * num_envs / slices) for k in range(slices + 1)]
@@ -88,12 +89,14 @@ class TransportVecEnv:
             for start, stop in zip(bounds[1:-1], bounds[2:], strict=True):
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(target=worker_main, daemon=True,
-                                   args=(child, task, physics, start, stop, self.buf, seed, autoreset, isolate))
+                                   args=(child, task, physics, start, stop, self.buf, seed, autoreset, isolate,
+                                         classes[start:stop]))
                 proc.start()
                 child.close()  # only the worker holds its end: if it dies, recv() below fails instead of waiting
                 self._workers.append((proc, parent, start, stop))
         try:
-            self._local = SliceRunner(task, physics, 0, bounds[1], self.buf, seed, autoreset, isolate)
+            self._local = SliceRunner(task, physics, 0, bounds[1], self.buf, seed, autoreset, isolate,
+                                      classes[:bounds[1]])
         finally:
             self._gather()
         self.reset()

@@ -61,7 +61,7 @@ class SliceRunner:
     """
 
     def __init__(self, task, physics, start: int, stop: int, buffers: SharedBuffers, seed: int, autoreset: bool,
-                 isolate: bool = False):
+                 isolate: bool = False, classes: np.ndarray | None = None):
         from tihdp.sim.vec.batch_scene import BatchScene
 
         self.task, self.physics = task, physics
@@ -70,9 +70,11 @@ class SliceRunner:
         sl = slice(start, stop)
         self.buf = buffers
         self.view = {name: getattr(buffers, name)[sl].numpy() for name in vars(buffers)}
-        self.scene = BatchScene(task, physics, stop - start, out=self.view, isolate=isolate)
+        if classes is None:  # (stop - start, M): this slice's rows of TransportVecEnv.object_class
+            classes = np.broadcast_to(builders.object_classes(task), (stop - start, task.num_objects))
+        self.scene = BatchScene(task, physics, stop - start, out=self.view, isolate=isolate, classes=classes)
         self.rngs = [np.random.RandomState(seed + c) for c in range(start, stop)]
-        self.transportable = builders.object_classes(task) < 2
+        self.transportable = classes < 2
 
     def reset(self, local_ids, seeds) -> None:
         """Re-lay the given copies; ``seeds[k]`` is an episode seed, or None to draw from the copy's RNG."""
@@ -108,12 +110,12 @@ class SliceRunner:
         return seconds
 
 
-def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset, isolate) -> None:
+def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset, isolate, classes=None) -> None:
     """Process entry: build the slice, then serve ``("step",)``, ``("reset", ids, seeds)``,
     ``("bare", steps, seed)`` and ``("close",)``; answers ``("ok", payload)`` or ``("error", traceback)``."""
     torch.set_num_threads(1)
     try:
-        runner = SliceRunner(task, physics, start, stop, buffers, seed, autoreset, isolate)
+        runner = SliceRunner(task, physics, start, stop, buffers, seed, autoreset, isolate, classes)
         conn.send(("ready", None))
     except Exception:  # report build failures to the main process instead of dying silently
         conn.send(("error", traceback.format_exc()))
