@@ -26,8 +26,9 @@ from tihdp.logs import read_episodes
 FORWARD = COMMAND_NAMES.index("forward/none")
 
 
-def summarise(path: Path, contact: float) -> dict[str, float]:
-    """The row's figures for one eval run folder."""
+def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float]:
+    """The row's figures for one eval run folder, over the control steps from ``from_step`` on (the medium
+    displacement is over the whole episode)."""
     by_class = np.zeros(3)
     steps = shared = 0
     lateral, speed, straight, displacement = [], [], [], []
@@ -38,13 +39,16 @@ def summarise(path: Path, contact: float) -> dict[str, float]:
         pos = np.asarray(ep.robot_pose)[:-1, :, :2]
         obj, goal = np.asarray(ep.object_pos), np.asarray(ep.goal_pos)
         control_freq = float(ep.meta["control_freq"])  # Hz, one recorded row per control step
+        for m in np.nonzero(cls == 1)[0]:
+            displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
+        target, command, pos = target[from_step:], command[from_step:], pos[from_step:]
+        obj, goal = obj[from_step:], goal[from_step:]
         has = target >= 0
         by_class += np.bincount(cls[target[has]], minlength=3)[:3]
         steps += len(target)
         for m in np.nonzero(cls == 1)[0]:
             on = target == m
             shared += int((on.sum(1) >= 2).sum())
-            displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
             at = on & (np.linalg.norm(pos - obj[:-1, m, None], axis=-1) < contact)
             u = goal[:-1, m] - obj[:-1, m]
             u /= np.linalg.norm(u, axis=-1, keepdims=True).clip(1e-6)
@@ -56,7 +60,8 @@ def summarise(path: Path, contact: float) -> dict[str, float]:
                 speed.append(float(v[t] @ u[t]))
                 straight.extend(command[t, at[t]] == FORWARD)
     if not steps:
-        raise SystemExit(f"error: {path}: no recorded episodes (run tihdp-eval with record=<episodes>)")
+        raise SystemExit(f"error: {path}: no recorded steps (run tihdp-eval with record=<episodes>; episodes longer "
+                         f"than --from-step={from_step})")
     share = by_class / max(by_class.sum(), 1)
     nan = float("nan")
     return {"light": share[0], "medium": share[1], "heavy": share[2], "shared": shared / steps,
@@ -70,7 +75,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", type=Path, help="eval run folders holding episodes.mcap")
     parser.add_argument("--contact", type=float, default=0.45, help="robot-to-disc centre distance of contact (m)")
+    parser.add_argument("--from-step", type=int, default=0,
+                        help="count only control steps from this one on, e.g. the late part of long episodes")
     args = parser.parse_args()
+    if args.from_step < 0:
+        raise SystemExit(f"error: --from-step: must be >= 0 (got {args.from_step})")
     files = [run / "episodes.mcap" if run.is_dir() else run for run in args.runs]
     for f in files:
         if not f.exists():
@@ -80,7 +89,7 @@ def main() -> None:
           "| medium displacement (m) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for run, f in zip(args.runs, files, strict=True):
-        s = summarise(f, args.contact)
+        s = summarise(f, args.contact, args.from_step)
         print(f"| {run} | {s['light']:.2f} | {s['medium']:.2f} | {s['heavy']:.2f} | {s['shared']:.2f} "
               f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['speed']:.3f} "
               f"| {s['displacement']:.2f} |")

@@ -35,3 +35,18 @@ def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
     assert s["straight"] == pytest.approx(5 / 20)  # 5 straight commands among 2 robots x 10 steps
     assert s["speed"] == pytest.approx(0.2)
     assert s["displacement"] == pytest.approx(0.2)
+
+
+def test_from_step_counts_only_the_late_steps(monkeypatch, load_script):
+    mod = load_script("medium_pushing")
+    ep = episode()
+    ep.target[6:, 1] = 0  # robot 1 leaves the medium disc for the light one from step 6 on
+    ep.command[:5, 0] = mod.FORWARD  # robot 0's straight commands all lie before step 5
+    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
+    late = mod.summarise(Path("x.mcap"), contact=0.45, from_step=5)
+    assert (late["light"], late["medium"]) == pytest.approx((9 / 15, 6 / 15))  # steps 5-9 x 3 robots
+    assert late["shared"] == pytest.approx(1 / 5)  # only step 5 has both robots on the medium disc
+    assert late["straight"] == pytest.approx(0.0)
+    assert late["displacement"] == pytest.approx(0.2)  # still over the whole episode
+    with pytest.raises(SystemExit, match="no recorded steps"):
+        mod.summarise(Path("x.mcap"), contact=0.45, from_step=10)
