@@ -62,8 +62,9 @@ def test_batch_scene_gives_each_copy_its_own_masses(physics):
     assert masses[0] != masses[1]
 
 
-def _push(task, physics, steps: int) -> TransportVecEnv:
-    """Two isolated copies in two processes, the same episode seed, the scripted pusher's commands."""
+def _push(task, physics, steps: int) -> torch.Tensor:
+    """Metres each disc moved in two isolated copies in two processes: the same episode seed, the scripted
+    pusher's commands. Shape: (2, M)."""
     env = TransportVecEnv(task, physics, num_envs=2, num_workers=2, autoreset=False, isolate=True)
     pusher = ScriptedPusher(ScriptedPolicyConfig(), physics)
     state = env.reset([0, 1], [3, 3])
@@ -71,7 +72,7 @@ def _push(task, physics, steps: int) -> TransportVecEnv:
     for _ in range(steps):
         state = env.step(pusher.act(state)).state
     env.close()
-    return torch.linalg.vector_norm(state.object_pos - start, dim=-1)  # (2, M) m moved per disc
+    return torch.linalg.vector_norm(state.object_pos - start, dim=-1)
 
 
 def test_the_mixture_copy_pushes_heavier_discs_in_its_worker(physics):
@@ -103,3 +104,13 @@ def test_the_maniskill_task_refuses_a_mixture(physics):
 
     with pytest.raises(ValueError, match=r"^task\.mixture: not supported by the ManiSkill task"):
         TransportEnv(task=_mixed(), physics=physics, num_envs=1)
+
+
+def test_counts_that_leave_an_entry_or_the_scenario_without_envs_are_refused():
+    with pytest.raises(ConfigError, match=r"^task\.mixture\.0\.share: gives no env of num_envs=64"):
+        _mixed(share=0.005).mixture_counts(64)
+    task = _mixed(share=0.45)
+    task.mixture.append(ClassMix(objects=ObjectCounts(**COOP), share=0.45))
+    assert task.mixture_counts(64) == [29, 29]
+    with pytest.raises(ConfigError, match=r"^task\.mixture: its shares take all 2 envs"):
+        builders.env_object_classes(task, 2)

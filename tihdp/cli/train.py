@@ -47,14 +47,7 @@ def parse(cfg: DictConfig) -> TrainConfig:
         raise ConfigError("init", "starts a new run and cannot be combined with resume= (which continues one); "
                                   "give one of them")
     check_rules(run, "")
-    counts = run.task.mixture_counts(run.algo.num_envs)
-    for k, count in enumerate(counts):
-        if count < 1:
-            raise ConfigError(f"task.mixture.{k}.share", f"gives no env of algo.num_envs={run.algo.num_envs}; "
-                                                          f"use at least 1/{run.algo.num_envs}")
-    if counts and sum(counts) >= run.algo.num_envs:
-        raise ConfigError("task.mixture", f"its shares take all {run.algo.num_envs} envs; the scenario itself "
-                                          f"needs at least one")
+    run.task.mixture_counts(run.algo.num_envs)  # refuses a share that algo.num_envs cannot give
     return run
 
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from tihdp.config.validate import ConfigError
+
 
 def _f(default: Any, doc: str, **rules: Any) -> Any:
     """A dataclass field with a default, a one-line description and range rules (``gt``, ``ge``, ``choices``)."""
@@ -83,8 +85,20 @@ class TaskConfig:
         return self.objects.light + self.objects.medium + self.objects.heavy
 
     def mixture_counts(self, num_envs: int) -> list[int]:
-        """Envs of ``num_envs`` per ``mixture`` entry, in list order: ``round(share * num_envs)`` each."""
-        return [round(mix.share * num_envs) for mix in self.mixture]
+        """Envs of ``num_envs`` per ``mixture`` entry, in list order: ``round(share * num_envs)`` each.
+
+        Raises:
+            ConfigError: An entry gets no env, or the entries take every env (the scenario needs at least one).
+        """
+        counts = [round(mix.share * num_envs) for mix in self.mixture]
+        for k, count in enumerate(counts):
+            if count < 1:
+                raise ConfigError(f"task.mixture.{k}.share",
+                                  f"gives no env of num_envs={num_envs}; use at least 1/{num_envs}")
+        if counts and sum(counts) >= num_envs:
+            raise ConfigError("task.mixture", f"its shares take all {num_envs} envs; the scenario itself needs "
+                                              f"at least one")
+        return counts
 
     @property
     def num_transportable(self) -> int:

@@ -149,16 +149,15 @@ def _classes(counts) -> np.ndarray:
 def env_object_classes(task: TaskConfig, num_envs: int) -> np.ndarray:
     """Weight class of every object of every env. Shape: (num_envs, M).
 
-    The envs of ``task.mixture`` come last, entry by entry (:meth:`TaskConfig.mixture_counts`); env 0 and the rest keep
-    the scenario's own composition. Without a mixture every row is :func:`object_classes`.
+    The envs of ``task.mixture`` come last, entry by entry (:meth:`TaskConfig.mixture_counts`, which refuses
+    counts that leave the scenario no env); env 0 and the rest keep the scenario's own composition. Without a
+    mixture every row is :func:`object_classes`.
     """
     rows = [object_classes(task)] * num_envs
     stop = num_envs
     for mix, count in reversed(list(zip(task.mixture, task.mixture_counts(num_envs), strict=True))):
         rows[stop - count:stop] = [_classes(mix.objects)] * count
         stop -= count
-    if stop < 1:
-        raise ValueError(f"task.mixture: its shares leave no env of {num_envs} for the scenario itself")
     return np.stack(rows)
 
 

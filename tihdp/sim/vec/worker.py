@@ -13,7 +13,6 @@ import traceback
 import numpy as np
 import torch
 
-from tihdp.sim import builders
 from tihdp.sim.layout import sample_layout
 from tihdp.sim.state import all_transported, delivered
 
@@ -57,11 +56,12 @@ class SliceRunner:
 
     The scene reads its state straight into numpy views of the shared buffers; the per-step bookkeeping is
     numpy on those views (the completion rule of :mod:`tihdp.sim.state` takes numpy too), since at a few dozen
-    copies the fixed cost of each operation is what counts.
+    copies the fixed cost of each operation is what counts. ``classes`` (Shape: (stop - start, M)) are the
+    slice's rows of :attr:`TransportVecEnv.object_class`.
     """
 
     def __init__(self, task, physics, start: int, stop: int, buffers: SharedBuffers, seed: int, autoreset: bool,
-                 isolate: bool = False, classes: np.ndarray | None = None):
+                 isolate: bool, classes: np.ndarray):
         from tihdp.sim.vec.batch_scene import BatchScene
 
         self.task, self.physics = task, physics
@@ -70,8 +70,6 @@ class SliceRunner:
         sl = slice(start, stop)
         self.buf = buffers
         self.view = {name: getattr(buffers, name)[sl].numpy() for name in vars(buffers)}
-        if classes is None:  # (stop - start, M): this slice's rows of TransportVecEnv.object_class
-            classes = np.broadcast_to(builders.object_classes(task), (stop - start, task.num_objects))
         self.scene = BatchScene(task, physics, stop - start, out=self.view, isolate=isolate, classes=classes)
         self.rngs = [np.random.RandomState(seed + c) for c in range(start, stop)]
         self.transportable = classes < 2
@@ -110,7 +108,7 @@ class SliceRunner:
         return seconds
 
 
-def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset, isolate, classes=None) -> None:
+def worker_main(conn, task, physics, start, stop, buffers, seed, autoreset, isolate, classes) -> None:
     """Process entry: build the slice, then serve ``("step",)``, ``("reset", ids, seeds)``,
     ``("bare", steps, seed)`` and ``("close",)``; answers ``("ok", payload)`` or ``("error", traceback)``."""
     torch.set_num_threads(1)
