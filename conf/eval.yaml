@@ -4,7 +4,7 @@ defaults:
   - base/task               # every scenario field's default (tihdp/config/schema.py), so task.<field>= always works
   - task: paper_2L1M1H_3R   # a file of tasks/ (or of <dir>/task/ with --config-dir <dir>)
   - physics: default        # conf/physics/
-  - policy: scripted        # conf/policy/: scripted | random
+  - policy: scripted        # conf/policy/: scripted | scripted_team | random
   - _self_
   - suite: null              # a named batch (conf/suite/), used with -m: suite=table3 | table3_train
 

@@ -37,6 +37,16 @@ def test_scripted_summary_and_reproducible(tmp_path):
     assert json.loads(again.read_text())["per_episode"] == data["per_episode"]
 
 
+def test_scripted_team_is_selectable(tmp_path):
+    out = tmp_path / "team.json"
+    r = run(["policy=scripted_team", "task=tiny", "task.num_robots=2", "task.num_nearest_robots=1",
+             "task.objects.light=0", "task.objects.medium=1", "episodes=1", f"out={out}"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    assert data["policy"] == "scripted_team" and data["config"]["policy"]["spacing"] == 0.32
+    assert data["per_episode"][0]["objects"][0]["weight_class"] == "medium"
+
+
 def test_scenario_outside_the_repository(tmp_path):
     (tmp_path / "mine" / "task").mkdir(parents=True)
     (tmp_path / "mine" / "task" / "two_light.yaml").write_text(
@@ -59,6 +69,9 @@ def test_scenario_outside_the_repository(tmp_path):
         ("name: bad\n", ["task=bad", "+episods=2"], "error: episods: unknown key"),
         ("name: bad\n", ["task=bad", "actions=greedy"], "error: actions: must be one of deterministic, sampled"),
         ("name: bad\n", ["task=bad", "actions=sampled"], "error: actions: applies to a trained checkpoint= only"),
+        ("name: bad\n", ["task=bad", "policy=scripted_team", "policy.spacing=0"],
+         "error: policy.spacing: must be > 0.0 (got 0"),
+        ("name: bad\n", ["task=bad", "policy=scripted", "+policy.spacing=0.3"], "error: policy.spacing: unknown key"),
     ],
 )
 def test_bad_input_one_line_error(tmp_path, yaml_text, args, message):

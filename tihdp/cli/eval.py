@@ -2,6 +2,7 @@
 
     tihdp-eval policy=scripted task=paper_2L1M1H_3R episodes=20 seed=0
     tihdp-eval policy=random task=tiny episodes=5 out=/tmp/random.json
+    tihdp-eval policy=scripted_team task=paper_2L1M1H_3R episodes=128   # knows the weights: what the physics allows
     tihdp-eval policy=scripted task=tiny episodes=4 record=2      # + <run dir>/episodes.mcap of episodes 0, 1
     tihdp-eval --config-dir ~/my_scenarios task=my_scenario     # ~/my_scenarios/task/my_scenario.yaml
 """
@@ -17,19 +18,28 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tihdp.cli.common import ProgressLine, one_line_errors, top_level, write_json
-from tihdp.config.schema import EvalConfig, PhysicsConfig, RandomPolicyConfig, ScriptedPolicyConfig, TaskConfig
+from tihdp.config.schema import (
+    EvalConfig,
+    PhysicsConfig,
+    RandomPolicyConfig,
+    ScriptedPolicyConfig,
+    ScriptedTeamConfig,
+    TaskConfig,
+)
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
 
-POLICIES = {"scripted": ScriptedPolicyConfig, "random": RandomPolicyConfig}
+POLICIES = {"scripted": ScriptedPolicyConfig, "scripted_team": ScriptedTeamConfig, "random": RandomPolicyConfig}
 """Controllers selectable with ``policy=<name>`` (conf/policy/<name>.yaml)."""
 
 
 def make_controller(policy_cfg, physics: PhysicsConfig, seed: int):
     """Build the controller a validated policy config names."""
-    from tihdp.control.scripted import RandomCommands, ScriptedPusher
+    from tihdp.control.scripted import RandomCommands, ScriptedPusher, ScriptedTeam
 
+    if isinstance(policy_cfg, ScriptedTeamConfig):
+        return ScriptedTeam(policy_cfg, physics)
     if isinstance(policy_cfg, ScriptedPolicyConfig):
         return ScriptedPusher(policy_cfg, physics)
     return RandomCommands(seed)

@@ -6,6 +6,7 @@ from tihdp.config.schema import (
     PhysicsConfig,
     RandomPolicyConfig,
     ScriptedPolicyConfig,
+    ScriptedTeamConfig,
     TaskConfig,
 )
 from tihdp.config.validate import ConfigError, to_typed
@@ -16,6 +17,7 @@ __all__ = [
     "PhysicsConfig",
     "RandomPolicyConfig",
     "ScriptedPolicyConfig",
+    "ScriptedTeamConfig",
     "TaskConfig",
     "load_algo",
     "load_physics",

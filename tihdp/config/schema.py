@@ -198,6 +198,16 @@ class ScriptedPolicyConfig:
 
 
 @dataclass
+class ScriptedTeamConfig(ScriptedPolicyConfig):
+    """A privileged pusher that knows the weight classes: one robot per light disc, two abreast per medium disc,
+    none on heavy ones. A reference for what the physics allows, not a method of the paper."""
+
+    name: str = _f("scripted_team", "policy name", choices=("scripted_team",))
+    spacing: float = _f(0.32, "m between the push lines of two robots abreast at a medium disc", gt=0.0)
+    wait: bool = _f(True, "a robot lined up at a medium disc pushes only once its partner is lined up too")
+
+
+@dataclass
 class RandomPolicyConfig:
     """Uniformly random commands, drawn from the episode seed."""
 
