@@ -207,20 +207,28 @@ class ScriptedTeam:
         self.escaping: torch.Tensor | None = None  # (B, N) steps of escape left
 
     def reset(self, env_ids=None, seeds=None) -> None:
-        """Forget the assignment of the given envs (all when None); it is redone at their next step."""
-        if self.remaining is None:
-            return
+        """Forget the assignment and the driving state of the given envs (all when None)."""
         if env_ids is None:
-            self.remaining = None
-        else:
-            self.remaining[torch.as_tensor(env_ids)] = -1  # never equal to a real mask: reassign
-            if self.last_command is not None:
-                self.last_command[torch.as_tensor(env_ids)] = IDLE  # a new episode: no stuck count carries over
-                self.escaping[torch.as_tensor(env_ids)] = 0
-                self.lined_up[torch.as_tensor(env_ids)] = False
+            self.remaining = self.lined_up = self.last_pose = None
+            return
+        ids = torch.as_tensor(env_ids)
+        if self.remaining is not None:
+            self.remaining[ids] = -1  # never equal to a real mask: reassign at the next step
+        if self.last_command is not None:
+            self.last_command[ids] = IDLE  # a new episode: no stuck count carries over
+            self.escaping[ids] = 0
+        if self.lined_up is not None:
+            self.lined_up[ids] = False
 
     def act(self, state: TransportState) -> torch.Tensor:
         """Commands of every robot. Shape: (num_envs, num_robots), long."""
+        self.assign(state)
+        wait = self.team if self.cfg.wait else torch.zeros_like(self.team)
+        return self.drive(state, self.target, self.offset, wait, self.partner)
+
+    def assign(self, state: TransportState) -> None:
+        """Redo the assignment (``target``, ``offset``, ``partner``, ``team``) of every env whose set of undelivered
+        transportable discs changed since the last call."""
         num_envs, num_robots = state.robot_pose.shape[:2]
         remaining = ((state.object_class < 2) & ~state.delivered).long()
         if self.remaining is None or self.remaining.shape != remaining.shape:
@@ -229,20 +237,30 @@ class ScriptedTeam:
             self.offset = torch.zeros(num_envs, num_robots)
             self.partner = torch.full((num_envs, num_robots), -1, dtype=torch.long)
             self.team = torch.zeros(num_envs, num_robots, dtype=torch.bool)
-            self.lined_up = torch.zeros(num_envs, num_robots, dtype=torch.bool)
         for e in torch.nonzero((self.remaining != remaining).any(-1)).flatten().tolist():
             self._assign(state, e, remaining[e])
         self.remaining = remaining.clone()
 
-        has = self.target >= 0
-        target = self.target.clamp(min=0)
+    def drive(self, state: TransportState, target: torch.Tensor, offset: torch.Tensor, wait: torch.Tensor,
+              partner: torch.Tensor) -> torch.Tensor:
+        """Commands that push each robot's ``target`` disc (-1: none, the robot stands) along its line ``offset``
+        to the side, given any assignment.
+
+        Args:
+            target, offset: Shape: (num_envs, num_robots).
+            wait: Robots that, once lined up, hold still until their ``partner`` is lined up too.
+            partner: The robot abreast, -1 none. Shape: (num_envs, num_robots).
+        """
+        if self.lined_up is None or self.lined_up.shape != target.shape:
+            self.lined_up = torch.zeros_like(target, dtype=torch.bool)
+        has = target >= 0
+        target = target.clamp(min=0)
         command, lined_up = push_commands(self.cfg, self.disc_radius, state.robot_pose,
                                           _gather(state.object_pos, target), _gather(state.goal_pos, target),
-                                          self.offset, careful=True, hold=self.lined_up)
+                                          offset, careful=True, hold=self.lined_up)
         self.lined_up = lined_up
-        if self.cfg.wait:
-            partner_ready = torch.gather(lined_up, 1, self.partner.clamp(min=0)) & (self.partner >= 0)
-            command = torch.where(lined_up & self.team & ~partner_ready, torch.full_like(command, IDLE), command)
+        partner_ready = torch.gather(lined_up, 1, partner.clamp(min=0)) & (partner >= 0)
+        command = torch.where(lined_up & wait & ~partner_ready, torch.full_like(command, IDLE), command)
         command = torch.where(has, command, torch.full_like(command, IDLE))
         # a robot that did not move for STUCK_STEPS steps while told to drives straight away from the nearest
         # body for ESCAPE_STEPS steps

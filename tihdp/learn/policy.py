@@ -100,8 +100,20 @@ class HierarchicalPolicy:
     @torch.no_grad()  # not inference_mode: the commands and last commands get updated in place later
     def act(self, state: TransportState) -> torch.Tensor:
         """Commands of every robot for the current state. Shape: (num_envs, num_robots), long."""
+        self.allocate(state)
+        return self.control(state)
+
+    @torch.no_grad()
+    def allocate(self, state: TransportState) -> None:
+        """The upper layers alone: pi_hi and the method's selector set ``hierarchy.target`` / ``has_target``."""
         h = self.hierarchy
         h.select(state, self._act(self.actor_hi, h.observe_hi(state), self.sample_hi))
+
+    @torch.no_grad()
+    def control(self, state: TransportState) -> torch.Tensor:
+        """pi_lo alone, for the targets in ``hierarchy.target`` / ``has_target``; records the commands as the
+        last ones. Shape: (num_envs, num_robots), long."""
+        h = self.hierarchy
         commands = h.commands(self._act(self.actor_lo, h.observe_lo(state), self.sample_lo))
         h.last = commands
         return commands

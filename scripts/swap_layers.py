@@ -1,0 +1,152 @@
+"""Which layer limits a trained hierarchy: swap each of its layers for the privileged scripted team's.
+
+    python scripts/swap_layers.py pretrained/tihdp/seed0 --task paper_2L1M1H_3R --episodes 128
+    python scripts/swap_layers.py pretrained/tihdp/seed0 pretrained/tihdp/seed1 --json runs/swap/result.json
+
+For each checkpoint and scenario, the same seeded episodes (seed + e for episode e, as tihdp-eval) run under four
+controllers, and one markdown row prints each one's mean TCR / FTCR:
+
+- **learned / learned**: the checkpoint as trained (pi_hi with its selector, then pi_lo), what tihdp-eval measures;
+- **oracle / learned**: l* from the scripted team's assignment (it reads the weight classes: one robot per light
+  disc, two per medium disc, none on heavy ones, team discs first), pushed by the checkpoint's pi_lo;
+- **learned / scripted**: l* from the checkpoint's pi_hi and selector, pushed by the team's scripted driving
+  (robots that share a target take push lines side by side, ``spacing`` apart; no waiting, since the driver
+  does not know which discs need two);
+- **oracle / scripted**: the scripted team (``tihdp-eval policy=scripted_team``).
+
+Both layers act deterministically (each one's most likely action), as in tihdp-eval. The oracle reads weights that
+no policy of the paper observes, so its rows bound what better allocation or better control could give; they are
+diagnostics, not methods.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from tihdp.cli.train import find_checkpoint
+from tihdp.config import ScriptedTeamConfig, load_physics, load_task
+from tihdp.control.scripted import ScriptedTeam
+from tihdp.eval.rollout import run_episodes
+from tihdp.learn.policy import HierarchicalPolicy
+from tihdp.sim.state import TransportState
+from tihdp.sim.vec.env import TransportVecEnv
+
+ALLOCATIONS, CONTROLS = ("learned", "oracle"), ("learned", "scripted")
+
+
+def shared_offsets(target: torch.Tensor, spacing: float) -> torch.Tensor:
+    """Lateral push-line offsets: robots of one env that share a target (>= 0) stand side by side, ``spacing``
+    apart, centred on the disc's line, in robot-id order; a robot alone on its target pushes through the centre.
+
+    Args:
+        target: Shape: (num_envs, num_robots), -1 for none.
+
+    Returns:
+        Shape: (num_envs, num_robots), float.
+    """
+    n = target.shape[1]
+    same = (target.unsqueeze(2) == target.unsqueeze(1)) & (target >= 0).unsqueeze(2)
+    earlier = torch.tril(torch.ones(n, n, dtype=torch.bool), diagonal=-1)  # [i, j]: j < i
+    rank = (same & earlier).sum(-1).float()
+    count = same.sum(-1).float().clamp(min=1)
+    return (rank - (count - 1) / 2) * spacing
+
+
+class Swapped:
+    """One of the four controllers: ``allocation`` and ``control`` each "learned" (the checkpoint's layer) or the
+    scripted team's ("oracle" allocation, "scripted" control)."""
+
+    def __init__(self, policy: HierarchicalPolicy, team: ScriptedTeam, allocation: str, control: str):
+        self.policy, self.team, self.allocation, self.control = policy, team, allocation, control
+
+    def reset(self, env_ids=None, seeds=None) -> None:
+        self.policy.reset(env_ids, seeds)
+        self.team.reset(env_ids, seeds)
+
+    def act(self, state: TransportState) -> torch.Tensor:
+        h = self.policy.hierarchy
+        if self.allocation == "oracle":
+            self.team.assign(state)
+            if self.control == "scripted":
+                wait = self.team.team if self.team.cfg.wait else torch.zeros_like(self.team.team)
+                return self.team.drive(state, self.team.target, self.team.offset, wait, self.team.partner)
+            h.target, h.has_target = self.team.target.clamp(min=0), self.team.target >= 0
+            return self.policy.control(state)
+        self.policy.allocate(state)
+        if self.control == "learned":
+            return self.policy.control(state)
+        target = torch.where(h.has_target, h.target, -1)
+        commands = self.team.drive(state, target, shared_offsets(target, self.team.cfg.spacing),
+                                   torch.zeros_like(h.has_target), torch.full_like(target, -1))
+        h.last = commands
+        return commands
+
+
+def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs: int, workers: int,
+             episode_length: int | None = None) -> list[dict]:
+    """The four controllers' summaries on ``episodes`` seeded episodes of one scenario."""
+    overrides = {} if episode_length is None else dict(episode_length=episode_length)
+    task, physics = load_task(task_name, **overrides), load_physics()
+    path = find_checkpoint(checkpoint, "checkpoint")
+    rows = []
+    env = TransportVecEnv(task, physics, num_envs=min(num_envs, episodes), num_workers=workers, autoreset=False,
+                          isolate=True)
+    try:
+        for allocation in ALLOCATIONS:
+            for control in CONTROLS:
+                policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)
+                team = ScriptedTeam(ScriptedTeamConfig(), physics)
+                result = run_episodes(env, Swapped(policy, team, allocation, control), episodes, seed)
+                rows.append(dict(checkpoint=checkpoint, task=task_name, allocation=allocation, control=control,
+                                 episodes=episodes, seed=seed, tcr_mean=result["tcr_mean"],
+                                 ftcr_mean=result["ftcr_mean"], per_episode=result["per_episode"]))
+    finally:
+        env.close()
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    head = ["checkpoint", "scenario"] + [f"{a} / {c}" for a in ALLOCATIONS for c in CONTROLS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    keys = list(dict.fromkeys((r["checkpoint"], r["task"]) for r in rows))
+    for ck, task in keys:
+        cells = {(r["allocation"], r["control"]): r for r in rows if (r["checkpoint"], r["task"]) == (ck, task)}
+        lines.append("| " + " | ".join([ck, task] + [f"{cells[a, c]['tcr_mean']:.3f} / {cells[a, c]['ftcr_mean']:.3f}"
+                                                     for a in ALLOCATIONS for c in CONTROLS]) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoints", nargs="+", help="checkpoint files, run folders or pretrained[/<method>/seed<s>]")
+    parser.add_argument("--task", action="append", help="scenario (repeatable; default paper_2L1M1H_3R)")
+    parser.add_argument("--episodes", type=int, default=128)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    parser.add_argument("--episode-length", type=int, help="control steps per episode (default: the scenario's)")
+    parser.add_argument("--num-envs", type=int, default=16)
+    parser.add_argument("--num-workers", type=int, default=1)
+    parser.add_argument("--json", type=Path, help="also write every row with its episodes here")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes: must be >= 1 (got {args.episodes})")
+    torch.set_num_threads(1)
+    rows = []
+    for checkpoint in args.checkpoints:
+        for task in args.task or ["paper_2L1M1H_3R"]:
+            rows += evaluate(checkpoint, task, args.episodes, args.seed, args.num_envs, args.num_workers,
+                             args.episode_length)
+    print("Mean TCR / FTCR, allocation / control:")
+    print(markdown(rows))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
