@@ -67,6 +67,16 @@ def test_unknown_key_lists_the_allowed_ones():
         to_typed({"layout": {"radius": 1.0}}, TaskConfig, "task")
 
 
+@pytest.mark.parametrize("node, message", [
+    ({"objects": 3}, "task.objects: must be a mapping of light, medium, heavy (got 3)"),
+    ({"layout": [1.0]}, "task.layout: must be a mapping of robot_circle"),
+])
+def test_a_scalar_where_fields_are_due_names_them(node, message):
+    with pytest.raises(ConfigError) as info:
+        to_typed(node, TaskConfig, "task")
+    assert str(info.value).startswith(message), str(info.value)
+
+
 def test_zero_objects_rejected():
     with pytest.raises(ConfigError, match=r"^task\.objects:"):
         to_typed({"objects": {"light": 0, "medium": 0, "heavy": 0}}, TaskConfig, "task")

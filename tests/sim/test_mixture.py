@@ -32,6 +32,9 @@ def _mixed(share: float = 0.5, **task) -> TaskConfig:
         ([{"objects": COOP, "share": 0.5}, {"objects": COOP, "share": 0.5}], "task.mixture:"),
         ([{"objects": COOP, "shares": 0.5}], "task.mixture.0.shares: unknown key; allowed: objects, share"),
         ([{"objects": {"light": 0, "medium": "one", "heavy": 3}}], "task.mixture.0.objects.medium:"),
+        (3, "task.mixture: must be a list of mappings of objects, share (got 3)"),
+        ([1], "task.mixture.0: must be a mapping of objects, share (got 1)"),
+        ([{"objects": 4}], "task.mixture.0.objects: must be a mapping of light, medium, heavy (got 4)"),
     ],
 )
 def test_bad_mixture_names_the_field(mixture, field):

@@ -53,7 +53,7 @@ def to_typed(node: Any, schema: type[T], prefix: str) -> T:
     if node is None:
         raise ConfigError(prefix, "is missing")
     if not isinstance(node, (dict, DictConfig)):
-        raise ConfigError(prefix, f"must be a mapping of fields (got {node!r})")
+        raise ConfigError(prefix, f"must be a mapping of {_field_names(schema)} (got {node!r})")
     _check_list_items(node, schema, prefix)
     base = OmegaConf.structured(schema)
     try:
@@ -69,19 +69,28 @@ def to_typed(node: Any, schema: type[T], prefix: str) -> T:
 
 
 def _check_list_items(node: Any, schema: type, prefix: str) -> None:
-    """Merge every item of a ``list[<dataclass>]`` field on its own first: OmegaConf's errors inside a list item
-    lose the item's path, and the message must name it (``task.mixture.0.shares: unknown key; ...``)."""
+    """Check the shape of nested fields before OmegaConf merges them, whose errors there lose the field's path:
+    a mapping where a dataclass is due, a list where a ``list[<dataclass>]`` is, and every item of such a list
+    merged on its own, so that the message names it (``task.mixture.0.shares: unknown key; ...``)."""
     hints = typing.get_type_hints(schema)
     for f in dataclasses.fields(schema):
-        value = node.get(f.name) if isinstance(node, (dict, DictConfig)) else None
-        kind = hints[f.name]
-        if dataclasses.is_dataclass(kind) and isinstance(value, (dict, DictConfig)):
-            _check_list_items(value, kind, _join(prefix, f.name))
-        elif typing.get_origin(kind) is list and isinstance(value, (list, ListConfig)):
+        if f.name not in node:
+            continue
+        value, kind, name = node.get(f.name), hints[f.name], _join(prefix, f.name)
+        if dataclasses.is_dataclass(kind):
+            if not isinstance(value, (dict, DictConfig)):
+                raise ConfigError(name, f"must be a mapping of {_field_names(kind)} (got {value!r})")
+            _check_list_items(value, kind, name)
+        elif typing.get_origin(kind) is list and dataclasses.is_dataclass(typing.get_args(kind)[0]):
             (item_type,) = typing.get_args(kind)
-            if dataclasses.is_dataclass(item_type):
-                for k, item in enumerate(value):
-                    to_typed(item, item_type, f"{_join(prefix, f.name)}.{k}")
+            if not isinstance(value, (list, ListConfig)):
+                raise ConfigError(name, f"must be a list of mappings of {_field_names(item_type)} (got {value!r})")
+            for k, item in enumerate(value):
+                to_typed(item, item_type, f"{name}.{k}")
+
+
+def _field_names(schema: type) -> str:
+    return ", ".join(f.name for f in dataclasses.fields(schema))
 
 
 def _allowed(schema: type, dotted: str) -> str:
@@ -92,7 +101,7 @@ def _allowed(schema: type, dotted: str) -> str:
         if not dataclasses.is_dataclass(child):
             break
         obj = child
-    return ", ".join(f.name for f in dataclasses.fields(obj))
+    return _field_names(type(obj))
 
 
 def check_rules(obj: Any, prefix: str) -> None:
