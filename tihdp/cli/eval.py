@@ -18,29 +18,19 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tihdp.cli.common import ProgressLine, one_line_errors, top_level, write_json
-from tihdp.config.schema import (
-    EvalConfig,
-    PhysicsConfig,
-    RandomPolicyConfig,
-    ScriptedPolicyConfig,
-    ScriptedTeamConfig,
-    TaskConfig,
-)
+from tihdp.config.schema import POLICIES, EvalConfig, PhysicsConfig, TaskConfig
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
-
-POLICIES = {"scripted": ScriptedPolicyConfig, "scripted_team": ScriptedTeamConfig, "random": RandomPolicyConfig}
-"""Controllers selectable with ``policy=<name>`` (conf/policy/<name>.yaml)."""
 
 
 def make_controller(policy_cfg, physics: PhysicsConfig, seed: int):
     """Build the controller a validated policy config names."""
     from tihdp.control.scripted import RandomCommands, ScriptedPusher, ScriptedTeam
 
-    if isinstance(policy_cfg, ScriptedTeamConfig):
+    if policy_cfg.name == "scripted_team":
         return ScriptedTeam(policy_cfg, physics)
-    if isinstance(policy_cfg, ScriptedPolicyConfig):
+    if policy_cfg.name == "scripted":
         return ScriptedPusher(policy_cfg, physics)
     return RandomCommands(seed)
 

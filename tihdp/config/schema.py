@@ -214,6 +214,10 @@ class RandomPolicyConfig:
     name: str = _f("random", "policy name", choices=("random",))
 
 
+POLICIES = {"scripted": ScriptedPolicyConfig, "scripted_team": ScriptedTeamConfig, "random": RandomPolicyConfig}
+"""Controllers selectable with ``tihdp-eval policy=<name>`` (conf/policy/<name>.yaml), by their schema."""
+
+
 EVAL_ACTIONS = ("deterministic", "sampled", "sampled_hi", "sampled_lo")
 """How a trained hierarchy picks each layer's action at evaluation (``tihdp-eval actions=``)."""
 
