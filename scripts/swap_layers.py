@@ -71,10 +71,9 @@ class Swapped:
     def act(self, state: TransportState) -> torch.Tensor:
         h = self.policy.hierarchy
         if self.allocation == "oracle":
-            self.team.assign(state)
             if self.control == "scripted":
-                wait = self.team.team if self.team.cfg.wait else torch.zeros_like(self.team.team)
-                return self.team.drive(state, self.team.target, self.team.offset, wait, self.team.partner)
+                return self.team.act(state)
+            self.team.assign(state)
             h.target, h.has_target = self.team.target.clamp(min=0), self.team.target >= 0
             return self.policy.control(state)
         self.policy.allocate(state)

@@ -60,15 +60,13 @@ def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Ten
         (command index, lined up), both of shape (...).
     """
     pos, yaw = pose[..., :2], pose[..., 2]
-    u = goal - disc
-    u = u / torch.linalg.vector_norm(u, dim=-1, keepdim=True).clamp(min=1e-6)
-    u_perp = torch.stack([-u[..., 1], u[..., 0]], -1)
+    u, u_perp = _push_axes(disc, goal)
     line = disc + offset.unsqueeze(-1) * u_perp  # the point of the disc this robot pushes towards
     rel = pos - disc
     along = (rel * u).sum(-1)
     lateral = (rel * u_perp).sum(-1) - offset
 
-    behind = disc_radius + cfg.standoff + HALF_LENGTH
+    behind = _standoff_distance(cfg, disc_radius)
     lined_up = (along < -(disc_radius + HALF_LENGTH - 0.02)) & (lateral.abs() < cfg.lateral_tolerance)
     if hold is not None:
         lined_up = lined_up | (hold & (along < -disc_radius) & (lateral.abs() < 2 * cfg.lateral_tolerance))
@@ -92,6 +90,18 @@ def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Ten
     if careful:
         move = torch.where(lined_up & (heading_error.abs() < math.pi / 2), FORWARD, move)
     return 3 * move + turn, lined_up
+
+
+def _push_axes(disc: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Unit vector from the disc towards its goal, and that vector turned 90 degrees left. Shapes: (..., 2)."""
+    u = goal - disc
+    u = u / torch.linalg.vector_norm(u, dim=-1, keepdim=True).clamp(min=1e-6)
+    return u, torch.stack([-u[..., 1], u[..., 0]], -1)
+
+
+def _standoff_distance(cfg: ScriptedPolicyConfig, disc_radius: float) -> float:
+    """Centre-to-centre distance behind the disc at which a robot lines up before pushing (m)."""
+    return disc_radius + cfg.standoff + HALF_LENGTH
 
 
 def _gather(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -299,10 +309,8 @@ class ScriptedTeam:
             slot_offset += offsets
         slot_object_t = torch.tensor(slot_object, dtype=torch.long)
         disc, goal = state.object_pos[env, slot_object_t], state.goal_pos[env, slot_object_t]
-        u = goal - disc
-        u = u / torch.linalg.vector_norm(u, dim=-1, keepdim=True).clamp(min=1e-6)
-        u_perp = torch.stack([-u[:, 1], u[:, 0]], -1)
-        behind = self.disc_radius + self.cfg.standoff + HALF_LENGTH
+        u, u_perp = _push_axes(disc, goal)
+        behind = _standoff_distance(self.cfg, self.disc_radius)
         spot = disc + torch.tensor(slot_offset).unsqueeze(-1) * u_perp - u * behind  # (S, 2) where each slot starts
         distance = torch.cdist(state.robot_pose[env, :, :2], spot).numpy() if slot_object else np.zeros((0, 0))
         ids = sorted(set(slot_object))
