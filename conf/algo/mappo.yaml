@@ -1,5 +1,6 @@
 # MAPPO for both layers (paper Sec. IV-D): decentralised actors on local observations, centralised critics that
 # also see the global state; parameters shared across robots. Fields: tihdp/config/schema.py (AlgoConfig).
+# schedule: adaptive (rsl-rl's, per mini-batch) | adaptive_per_update | fixed (docs/method.md).
 num_envs: 64              # parallel scenario copies (robots are flattened into the batch: 64 x N agents)
 num_workers: 0            # simulation processes; 0 = one per core
 num_steps_per_env: 64     # rollout length per PPO update

@@ -11,7 +11,7 @@ import torch
 from tihdp.config import load_algo, load_physics, load_task
 from tihdp.config.schema import MethodConfig, TrainConfig
 from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner, UpdateThreads
+from tihdp.learn.runner import HierarchicalRunner, UpdateThreads, next_learning_rate, update_kl
 from tihdp.sim.vec.env import TransportVecEnv
 
 
@@ -84,3 +84,80 @@ def test_updates_are_bit_identical_whatever_the_thread_count():
     cores = os.cpu_count() or 1
     assert used_one == [1, 1] and used_auto == [cores, 1]
     assert one == auto
+
+
+# ---------------------------------------------------------------- the per-update learning-rate schedule
+def test_next_learning_rate_is_rsl_rls_rule_applied_once():
+    assert next_learning_rate(3e-4, kl=0.05, desired_kl=0.01) == 3e-4 / 1.5
+    assert next_learning_rate(3e-4, kl=0.001, desired_kl=0.01) == 3e-4 * 1.5
+    assert next_learning_rate(3e-4, kl=0.01, desired_kl=0.01) == 3e-4  # inside [desired / 2, 2 desired]
+    assert next_learning_rate(3e-4, kl=0.0, desired_kl=0.01) == 3e-4  # as rsl-rl: no change at exactly 0
+    assert next_learning_rate(1.2e-5, kl=1.0, desired_kl=0.01) == 1e-5  # rsl-rl's bounds
+    assert next_learning_rate(9e-3, kl=1e-6, desired_kl=0.01) == 1e-2
+
+
+class _Scalars:
+    def __init__(self):
+        self.values: dict[str, list[float]] = {}
+
+    def add_scalar(self, tag, value, step):
+        self.values.setdefault(tag, []).append(value)
+
+
+def _small_runner(lo_schedule: str = "adaptive", writer=None, episode_length: int = 6):
+    task, physics = load_task("paper_2L1M1H_3R", episode_length=episode_length), load_physics()
+    algo = load_algo(num_envs=2, num_steps_per_env=8, save_interval=10**6)
+    for layer in (algo.hi, algo.lo):
+        layer.network.hidden_dims, layer.network.critic_hidden_dims, layer.network.rnn_hidden_dim = [32, 16], [32], 16
+        layer.ppo.num_mini_batches = 2
+    algo.lo.ppo.schedule = lo_schedule
+    cfg = TrainConfig(task=task, physics=physics, method=MethodConfig(), algo=algo, seed=0)
+    env = TransportVecEnv(task, physics, num_envs=2, num_workers=0, seed=5)
+    return HierarchicalRunner(HierarchicalEnv(env, cfg.method, algo.reward), cfg, writer=writer), env
+
+
+def test_update_kl_reproduces_the_rollout_policy_then_measures_the_update():
+    """Before an update the KL is exactly 0 for both layers: the recurrent pi_hi's whole-trajectory pass (saved
+    hidden states, episodes that end inside the rollout) gives the distributions the rollout acted with."""
+    torch.manual_seed(0)
+    runner, env = _small_runner(episode_length=5)  # two resets in each env's 8-step rollout
+    with torch.inference_mode():
+        runner._collect(runner.henv.observe_hi())
+    assert runner.alg_hi.storage.dones.any()
+    rng = torch.get_rng_state()
+    assert update_kl(runner.alg_hi) == 0.0 and update_kl(runner.alg_lo) == 0.0
+    assert torch.equal(torch.get_rng_state(), rng)  # draws nothing: a run's random stream is unchanged
+    runner.alg_hi.update(), runner.alg_lo.update()
+    assert update_kl(runner.alg_hi) > 0.0 and update_kl(runner.alg_lo) > 0.0
+    env.close()
+
+
+def test_per_update_schedule_steps_each_update_at_one_rate_and_moves_it_on_the_updates_kl(tmp_path):
+    torch.manual_seed(0)
+    writer = _Scalars()
+    runner, env = _small_runner("adaptive_per_update", writer)
+    rates: list[float] = []
+    step = runner.alg_lo.optimizer.step
+
+    def recording_step(*args, **kwargs):
+        rates.append(runner.alg_lo.optimizer.param_groups[0]["lr"])
+        return step(*args, **kwargs)
+
+    runner.alg_lo.optimizer.step = recording_step
+    runner.learn(3, progress=lambda line: None)
+    steps = runner.cfg.algo.lo.ppo.num_learning_epochs * runner.cfg.algo.lo.ppo.num_mini_batches
+    per_update = [rates[i:i + steps] for i in range(0, len(rates), steps)]
+    assert len(per_update) == 3 and all(len(set(r)) == 1 for r in per_update)  # one rate through an update
+    kls, logged = writer.values["Loss/lo_update_kl"], writer.values["Loss/lo_learning_rate"]
+    expected = [3e-4]
+    for kl in kls:
+        expected.append(next_learning_rate(expected[-1], kl, runner.cfg.algo.lo.ppo.desired_kl))
+    assert [r[0] for r in per_update] == expected[:3] and logged == expected[1:]
+    assert len(set(expected)) > 1  # the KLs moved it
+    assert "Loss/hi_update_kl" not in writer.values  # pi_hi keeps rsl-rl's per-mini-batch schedule
+    path = runner.save(tmp_path / "model.pt")
+    resumed, env2 = _small_runner("adaptive_per_update")
+    resumed.load(path)  # goes on from the saved rate, like the adaptive schedule
+    assert resumed.alg_lo.learning_rate == expected[-1] == resumed.alg_lo.optimizer.param_groups[0]["lr"]
+    env.close()
+    env2.close()

@@ -50,7 +50,9 @@ def build_ppo(obs: TensorDict, prefix: str, num_agents: int, num_actions: int, l
     cfg = {
         "num_steps_per_env": num_steps_per_env,
         "obs_groups": {"actor": [f"{prefix}_actor"], "critic": [f"{prefix}_critic"]},
-        "algorithm": {"class_name": "PPO", "learning_rate": p.learning_rate, "schedule": p.schedule,
+        "algorithm": {"class_name": "PPO", "learning_rate": p.learning_rate,
+                      # rsl-rl adapts at every mini-batch; the per-update rule keeps its rate fixed (the runner's)
+                      "schedule": "adaptive" if p.schedule == "adaptive" else "fixed",
                       "desired_kl": p.desired_kl, "num_learning_epochs": p.num_learning_epochs,
                       "num_mini_batches": p.num_mini_batches, "clip_param": p.clip_param, "gamma": p.gamma,
                       "lam": p.lam, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,

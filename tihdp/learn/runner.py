@@ -3,7 +3,9 @@
 Each layer has its own rsl-rl PPO (its own rollout storage, recurrent for pi_hi, centralised critic and reward);
 both act at every 10 Hz control step (see :mod:`tihdp.learn.hierarchy` for the order). The loop is rsl-rl's
 ``act -> env.step -> process_env_step -> compute_returns -> update``, once per layer. Checkpoints hold both
-layers (models, optimisers, learning rates), the iteration and the RNG states.
+layers (models, optimisers, learning rates), the iteration and the RNG states. A layer with
+``schedule: adaptive_per_update`` has its learning rate set here once per update, from the KL the update reached
+(:func:`update_kl`, :func:`next_learning_rate`); rsl-rl's PPO then runs it at a fixed rate.
 """
 
 from __future__ import annotations
@@ -71,6 +73,40 @@ class UpdateThreads:
     def record(self, threads: int, seconds: float) -> None:
         """The time an update took with ``threads`` threads."""
         self.latest[threads] = seconds
+
+
+LEARNING_RATE_BOUNDS = (1e-5, 1e-2)
+"""The bounds of rsl-rl's adaptive schedule, which ``adaptive_per_update`` keeps."""
+
+
+def update_kl(alg) -> float:
+    """Mean KL(rollout policy || current policy) over the rollout that ``alg.update()`` has just used.
+
+    The KL of the policy the next rollout acts with, so its observation normaliser's update is included. Runs the
+    actor as rsl-rl's update does (whole trajectories with saved hidden states for a recurrent actor) without
+    sampling, so it draws no random numbers and leaves the rollout's hidden state alone.
+    """
+    storage, actor = alg.storage, alg.actor
+    with torch.inference_mode():
+        if actor.is_recurrent:
+            batch = next(storage.recurrent_mini_batch_generator(1, 1))
+            latent = actor.get_latent(batch.observations, batch.masks, batch.hidden_states[0])
+            old = batch.old_distribution_params
+        else:
+            latent = actor.get_latent(storage.observations.flatten(0, 1))
+            old = tuple(p.flatten(0, 1) for p in storage.distribution_params)
+        actor.distribution.update(actor.mlp(latent))
+        return actor.get_kl_divergence(old, actor.output_distribution_params).mean().item()
+
+
+def next_learning_rate(rate: float, kl: float, desired_kl: float) -> float:
+    """rsl-rl's adaptive rule (divide by 1.5 above twice the target KL, multiply below half), applied once."""
+    low, high = LEARNING_RATE_BOUNDS
+    if kl > 2.0 * desired_kl:
+        return max(low, rate / 1.5)
+    if 0.0 < kl < desired_kl / 2.0:
+        return min(high, rate * 1.5)
+    return rate
 
 
 class HierarchicalRunner:
@@ -162,6 +198,13 @@ class HierarchicalRunner:
             threads, update_threads = torch.get_num_threads(), self.update_threads.choose()
             torch.set_num_threads(update_threads)
             loss_hi, loss_lo = self.alg_hi.update(), self.alg_lo.update()
+            for name, alg, loss in (("hi", self.alg_hi, loss_hi), ("lo", self.alg_lo, loss_lo)):
+                ppo = getattr(self.cfg.algo, name).ppo
+                if ppo.schedule == "adaptive_per_update":  # the rate of the next update
+                    loss["update_kl"] = kl = update_kl(alg)  # 2-7 % of an iteration, so only where it is used
+                    alg.learning_rate = next_learning_rate(alg.learning_rate, kl, ppo.desired_kl)
+                    for group in alg.optimizer.param_groups:
+                        group["lr"] = alg.learning_rate
             torch.set_num_threads(threads)
             t2 = time.perf_counter()
             self.update_threads.record(update_threads, t2 - t1)
@@ -247,9 +290,10 @@ class HierarchicalRunner:
         self.alg_lo.load(state["lo"], None, strict=True)
         for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
             ppo = getattr(self.cfg.algo, name).ppo
-            # the adaptive schedule goes on from the saved rate; a fixed one runs at the configured rate, also
+            # an adaptive schedule goes on from the saved rate; a fixed one runs at the configured rate, also
             # where the saved run was adaptive (rsl-rl's optimizer state carries the saved rate: replaced here)
-            alg.learning_rate = state[f"{name}_learning_rate"] if ppo.schedule == "adaptive" else ppo.learning_rate
+            adaptive = ppo.schedule != "fixed"
+            alg.learning_rate = state[f"{name}_learning_rate"] if adaptive else ppo.learning_rate
             for group in alg.optimizer.param_groups:
                 group["lr"] = alg.learning_rate
         self.iteration, self.env_steps = state["iteration"], state["env_steps"]
