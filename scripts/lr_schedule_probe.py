@@ -29,7 +29,7 @@ from tihdp.cli.train import find_checkpoint
 from tihdp.config.schema import TrainConfig
 from tihdp.config.validate import to_typed
 from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner, next_learning_rate, update_kl
+from tihdp.learn.runner import HierarchicalRunner, update
 from tihdp.sim.vec.env import TransportVecEnv
 
 
@@ -91,14 +91,8 @@ def probe(checkpoint: str, layer: str, updates: int, schedule: str | None, probe
             sample["obs"] = storage.observations.flatten(0, 1)[rows[:probe_size]].clone()
             sample["old"] = storage.distribution_params[0].flatten(0, 1)[rows[:probe_size]].clone()
             steps.append({})
-            runner.alg_hi.update(), runner.alg_lo.update()
-            steps.pop()  # the entry opened after the last step
-            if ppo.schedule == "adaptive_per_update":  # as HierarchicalRunner._learn does between updates
-                actor.get_kl_divergence = kl_divergence  # update_kl's reading is not a step's
-                alg.learning_rate = next_learning_rate(alg.learning_rate, update_kl(alg), ppo.desired_kl)
-                actor.get_kl_divergence = seen
-                for group in alg.optimizer.param_groups:
-                    group["lr"] = alg.learning_rate
+            update(runner.alg_hi, cfg.algo.hi.ppo), update(runner.alg_lo, ppo)  # as HierarchicalRunner's loop
+            steps.pop()  # opened after the last step (it holds what the per-update schedule read, if any)
             result.append(steps[:])
             steps.clear()
         return result

@@ -161,3 +161,17 @@ def test_per_update_schedule_steps_each_update_at_one_rate_and_moves_it_on_the_u
     assert resumed.alg_lo.learning_rate == expected[-1] == resumed.alg_lo.optimizer.param_groups[0]["lr"]
     env.close()
     env2.close()
+
+
+def test_per_update_kl_leaves_out_the_observation_normaliser():
+    """At a vanishing rate the steps move nothing: the schedule reads 0, though the normaliser has moved."""
+    torch.manual_seed(0)
+    writer = _Scalars()
+    runner, env = _small_runner("adaptive_per_update", writer)
+    runner.alg_lo.learning_rate = 1e-12
+    for group in runner.alg_lo.optimizer.param_groups:
+        group["lr"] = 1e-12
+    runner.learn(1, progress=lambda line: None)
+    read, with_normaliser = writer.values["Loss/lo_update_kl"][0], update_kl(runner.alg_lo)
+    assert with_normaliser > 1e-8 and read < 1e-6 * with_normaliser
+    env.close()

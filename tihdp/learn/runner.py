@@ -82,9 +82,9 @@ LEARNING_RATE_BOUNDS = (1e-5, 1e-2)
 def update_kl(alg) -> float:
     """Mean KL(rollout policy || current policy) over the rollout that ``alg.update()`` has just used.
 
-    The KL of the policy the next rollout acts with, so its observation normaliser's update is included. Runs the
-    actor as rsl-rl's update does (whole trajectories with saved hidden states for a recurrent actor) without
-    sampling, so it draws no random numbers and leaves the rollout's hidden state alone.
+    Runs the actor as rsl-rl's update does (whole trajectories with saved hidden states for a recurrent actor),
+    with its observation normaliser as it is now, but without sampling: it draws no random numbers and leaves the
+    rollout's hidden state alone.
     """
     storage, actor = alg.storage, alg.actor
     with torch.inference_mode():
@@ -107,6 +107,29 @@ def next_learning_rate(rate: float, kl: float, desired_kl: float) -> float:
     if 0.0 < kl < desired_kl / 2.0:
         return min(high, rate * 1.5)
     return rate
+
+
+def update(alg, ppo) -> dict[str, float]:
+    """``alg.update()``; with ``schedule: adaptive_per_update``, then the learning rate of the next update.
+
+    The KL it reads (logged as ``update_kl``) is that of the optimiser's steps: :func:`update_kl` with the
+    observation normaliser the rollout used, since the normaliser's own update at the end of ``alg.update()`` does
+    not depend on the rate. Reading it costs a forward pass over the rollout (2-7 % of an iteration), so it is
+    only done for a layer with this schedule.
+    """
+    if ppo.schedule != "adaptive_per_update":
+        return alg.update()
+    normalizer = alg.actor.obs_normalizer
+    rollout_stats = {k: v.clone() for k, v in normalizer.state_dict().items()}
+    loss = alg.update()
+    updated_stats = {k: v.clone() for k, v in normalizer.state_dict().items()}
+    normalizer.load_state_dict(rollout_stats)
+    loss["update_kl"] = kl = update_kl(alg)
+    normalizer.load_state_dict(updated_stats)
+    alg.learning_rate = next_learning_rate(alg.learning_rate, kl, ppo.desired_kl)
+    for group in alg.optimizer.param_groups:
+        group["lr"] = alg.learning_rate
+    return loss
 
 
 class HierarchicalRunner:
@@ -197,14 +220,7 @@ class HierarchicalRunner:
             # the simulation workers idle during the update: it may use more cores, then gives them back
             threads, update_threads = torch.get_num_threads(), self.update_threads.choose()
             torch.set_num_threads(update_threads)
-            loss_hi, loss_lo = self.alg_hi.update(), self.alg_lo.update()
-            for name, alg, loss in (("hi", self.alg_hi, loss_hi), ("lo", self.alg_lo, loss_lo)):
-                ppo = getattr(self.cfg.algo, name).ppo
-                if ppo.schedule == "adaptive_per_update":  # the rate of the next update
-                    loss["update_kl"] = kl = update_kl(alg)  # 2-7 % of an iteration, so only where it is used
-                    alg.learning_rate = next_learning_rate(alg.learning_rate, kl, ppo.desired_kl)
-                    for group in alg.optimizer.param_groups:
-                        group["lr"] = alg.learning_rate
+            loss_hi, loss_lo = update(self.alg_hi, self.cfg.algo.hi.ppo), update(self.alg_lo, self.cfg.algo.lo.ppo)
             torch.set_num_threads(threads)
             t2 = time.perf_counter()
             self.update_threads.record(update_threads, t2 - t1)
