@@ -281,7 +281,7 @@ class PPOConfig:
     learning_rate: float = _f(3e-4, "Adam learning rate", gt=0.0)
     schedule: str = _f("adaptive", "learning-rate schedule", choices=("adaptive", "fixed", "adaptive_per_update"))
     """``adaptive``: rsl-rl's rule at every mini-batch; ``adaptive_per_update``: the same rule once per update, on
-    the KL the whole update reached (tihdp.learn.runner.LearningRateSchedule); ``fixed``: ``learning_rate``."""
+    the KL the whole update reached (tihdp.learn.runner.update); ``fixed``: ``learning_rate``."""
     desired_kl: float = _f(0.01, "target KL of the adaptive schedules", gt=0.0)
     num_learning_epochs: int = _f(5, "epochs per update", ge=1)
     num_mini_batches: int = _f(4, "mini-batches per epoch", ge=1)
