@@ -4,38 +4,16 @@ from __future__ import annotations
 
 import pytest
 import torch
+from learn_helpers import METHODS, make_runner, small_cfg
 
 from tihdp.allocation.observation import task_allocation_obs_dim
 from tihdp.config import ConfigError, load_physics, load_task
-from tihdp.config.schema import AlgoConfig, MethodConfig, TrainConfig
+from tihdp.config.schema import MethodConfig
 from tihdp.learn.hierarchy import HierarchicalEnv
 from tihdp.learn.policy import HierarchicalPolicy
 from tihdp.learn.runner import HierarchicalRunner
 from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
-
-METHODS = {
-    "tihdp": MethodConfig("tihdp", "priority", True),
-    "tihdp_nocom": MethodConfig("tihdp_nocom", "priority", False),
-    "two_layer_local": MethodConfig("two_layer_local", "local", False),
-    "two_layer_global": MethodConfig("two_layer_global", "global", False),
-}
-
-
-def small_cfg(task, method: str) -> TrainConfig:
-    algo = AlgoConfig(num_envs=2, num_steps_per_env=8, max_iterations=2, save_interval=1)
-    for layer in (algo.hi, algo.lo):
-        layer.network.hidden_dims = [32, 16]
-        layer.network.critic_hidden_dims = [32]
-        layer.network.rnn_hidden_dim = 16
-        layer.ppo.num_mini_batches = 2
-    return TrainConfig(task=task, physics=load_physics(), method=METHODS[method], algo=algo, seed=0)
-
-
-def make_runner(task, method, log_dir=None):
-    cfg = small_cfg(task, method)
-    env = TransportVecEnv(task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=0, seed=1)
-    return HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg, log_dir=log_dir), env
 
 
 @pytest.mark.parametrize("method", list(METHODS))

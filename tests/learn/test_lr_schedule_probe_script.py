@@ -4,26 +4,17 @@ from __future__ import annotations
 
 import pytest
 import torch
+from learn_helpers import make_runner
 
-from tihdp.config import load_algo, load_physics, load_task
-from tihdp.config.schema import MethodConfig, TrainConfig
-from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner, next_learning_rate
-from tihdp.sim.vec.env import TransportVecEnv
+from tihdp.config import load_task
+from tihdp.learn.runner import next_learning_rate
 
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     torch.manual_seed(0)
-    task, physics = load_task("paper_2L1M1H_3R", episode_length=6), load_physics()
-    algo = load_algo(num_envs=2, num_steps_per_env=8, save_interval=10**6)
-    for layer in (algo.hi, algo.lo):
-        layer.network.hidden_dims, layer.network.critic_hidden_dims, layer.network.rnn_hidden_dim = [32, 16], [32], 16
-        layer.ppo.num_mini_batches = 2
-    cfg = TrainConfig(task=task, physics=physics, method=MethodConfig(), algo=algo, seed=0)
-    env = TransportVecEnv(task, physics, num_envs=2, num_workers=0, seed=5)
+    runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=6), "tihdp", env_seed=5)
     try:
-        runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, algo.reward), cfg)
         runner.learn(1, progress=lambda line: None)
         return runner.save(tmp_path_factory.mktemp("probe") / "model_1.pt")
     finally:

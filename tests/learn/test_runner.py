@@ -7,6 +7,7 @@ import hashlib
 import os
 
 import torch
+from learn_helpers import make_runner, small_cfg
 
 from tihdp.config import load_algo, load_physics, load_task
 from tihdp.config.schema import MethodConfig, TrainConfig
@@ -105,15 +106,10 @@ class _Scalars:
 
 
 def _small_runner(lo_schedule: str = "adaptive", writer=None, episode_length: int = 6):
-    task, physics = load_task("paper_2L1M1H_3R", episode_length=episode_length), load_physics()
-    algo = load_algo(num_envs=2, num_steps_per_env=8, save_interval=10**6)
-    for layer in (algo.hi, algo.lo):
-        layer.network.hidden_dims, layer.network.critic_hidden_dims, layer.network.rnn_hidden_dim = [32, 16], [32], 16
-        layer.ppo.num_mini_batches = 2
-    algo.lo.ppo.schedule = lo_schedule
-    cfg = TrainConfig(task=task, physics=physics, method=MethodConfig(), algo=algo, seed=0)
-    env = TransportVecEnv(task, physics, num_envs=2, num_workers=0, seed=5)
-    return HierarchicalRunner(HierarchicalEnv(env, cfg.method, algo.reward), cfg, writer=writer), env
+    task = load_task("paper_2L1M1H_3R", episode_length=episode_length)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo.ppo.schedule = lo_schedule
+    return make_runner(task, "tihdp", cfg=cfg, env_seed=5, writer=writer)
 
 
 def test_update_kl_reproduces_the_rollout_policy_then_measures_the_update():
