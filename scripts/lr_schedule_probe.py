@@ -37,10 +37,16 @@ def _kl(actor, old: torch.Tensor, new: torch.Tensor) -> float:
     return actor.distribution.kl_divergence((old,), (new,)).mean().item()  # not the schedule's, wrapped below
 
 
-def probe(checkpoint: str, layer: str, updates: int, schedule: str | None, probe_size: int, seed: int,
+def load(checkpoint: str) -> dict:
+    """A checkpoint file, run folder or ``pretrained[/<method>/seed<s>]``, loaded."""
+    return torch.load(find_checkpoint(checkpoint, "checkpoint"), map_location="cpu", weights_only=False)
+
+
+def probe(checkpoint: str | dict, layer: str, updates: int, schedule: str | None, probe_size: int, seed: int,
           workers: int) -> list[list[dict]]:
-    """Per update, the list of its steps (dicts with lr, seen, after, step)."""
-    state = torch.load(find_checkpoint(checkpoint, "checkpoint"), map_location="cpu", weights_only=False)
+    """Per update, the list of its steps (dicts with lr, seen, after, step). ``checkpoint``: as :func:`load`
+    takes it, or its contents already loaded."""
+    state = checkpoint if isinstance(checkpoint, dict) else load(checkpoint)
     cfg = to_typed(state["config"], TrainConfig, "checkpoint")
     if schedule is not None:
         ppo = replace(getattr(cfg.algo, layer).ppo, schedule=schedule)
@@ -115,10 +121,9 @@ def main(argv=None) -> int:
         parser.error(f"--updates: must be >= 1 (got {args.updates})")
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    updates = probe(args.checkpoint, args.layer, args.updates, args.schedule, args.probe_size, args.seed,
-                    args.num_workers)
-    state = torch.load(find_checkpoint(args.checkpoint, "checkpoint"), map_location="cpu", weights_only=False)
+    state = load(args.checkpoint)
     desired = state["config"]["algo"][args.layer]["ppo"]["desired_kl"]
+    updates = probe(state, args.layer, args.updates, args.schedule, args.probe_size, args.seed, args.num_workers)
     for u, steps in enumerate(updates):
         print(f"update {u}")
         for j, s in enumerate(steps):
