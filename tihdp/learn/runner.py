@@ -114,7 +114,7 @@ def update(alg, ppo) -> dict[str, float]:
 
     The KL it reads (logged as ``update_kl``) is that of the optimiser's steps: :func:`update_kl` with the
     observation normaliser the rollout used, since the normaliser's own update at the end of ``alg.update()`` does
-    not depend on the rate. Reading it costs a forward pass over the rollout (measured: 25-45 ms for pi_lo, 110-150
+    not depend on the rate. Reading it costs a forward pass over the rollout (measured: 23-46 ms for pi_lo, 110-154
     ms for pi_hi's LSTM, against 2-3 s per iteration on 2 vCPUs), so it is only done for a layer with this schedule.
     """
     if ppo.schedule != "adaptive_per_update":
