@@ -13,6 +13,7 @@ seed: 0                     # networks, sampling and episodes
 device: cpu                 # learner device: cpu, cuda, cuda:0
 resume: null                # a run directory or checkpoint to continue from
 init: null                  # a run directory, checkpoint or pretrained policy whose weights start a new run
+init_layers: [hi, lo]       # the layers init= loads: [hi], [lo] or [hi, lo]; a layer left out starts fresh
 
 hydra:
   callbacks:

@@ -55,6 +55,20 @@ def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_d
     assert last.endswith("; the actors need the same method, K and J"), last
     assert not (tmp_path / "third").exists()
 
+    # π_lo alone: its actor fits whatever K is, and π_hi starts fresh
+    r = train([*SMALL, "task.objects.light=2", "task.num_nearest_objects=2", "init=first", "init_layers=[lo]",
+               "algo.max_iterations=1", "hydra.run.dir=lo_only"], tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert ("initialised from first/model_1.pt (method=tihdp task=tiny): lo actor; fresh (not in init_layers): "
+            "hi actor, hi critic; fresh (global state differs): lo critic") in r.stdout
+
+    for args, message in ((["init=first", "init_layers=[lo,mid]"], "must be [hi], [lo] or [hi,lo] (got [lo, mid])"),
+                          (["init_layers=[lo]"], "chooses the layers that init= loads; give init= too")):
+        r = train([*SMALL, *args, "hydra.run.dir=refused"], tmp_path)
+        assert r.returncode == 2
+        assert r.stderr.strip().splitlines()[-1] == f"error: init_layers: {message}"
+        assert not (tmp_path / "refused").exists()
+
     r = train([*SMALL, "init=first", "resume=first", "hydra.run.dir=fourth"], tmp_path)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1] == (

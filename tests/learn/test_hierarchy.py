@@ -186,6 +186,15 @@ def test_init_loads_actors_into_a_new_run_and_critics_where_the_global_state_fit
     with pytest.raises(ValueError, match=rf"^hi actor: obs_normalizer\._mean has shape \(1, {k3}\) in the checkpoint, "
                                          rf"\(1, {k2}\) here$"):
         refused.init_from(path)
+    # π_lo alone, into a run whose π_hi has another shape (K = 2): π_lo and its critic load, π_hi stays as it was
+    before = refused.alg_hi.save()
+    assert refused.init_from(path, layers=("lo",)) == {"loaded": ["lo actor", "lo critic"],
+                                                        "fresh": ["hi actor", "hi critic"]}
+    assert same(source.alg_lo.save()["actor_state_dict"], refused.alg_lo.save()["actor_state_dict"])
+    assert same(before["actor_state_dict"], refused.alg_hi.save()["actor_state_dict"])
+    assert same(before["critic_state_dict"], refused.alg_hi.save()["critic_state_dict"])
+    with pytest.raises(ValueError, match=r"^layers must name hi and/or lo \(got \['mid'\]\)$"):
+        refused.init_from(path, layers=("mid",))
     for env in (env1, env2, env3, env4):
         env.close()
 

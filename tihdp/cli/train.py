@@ -4,6 +4,7 @@
     tihdp-train method=two_layer_local algo.max_iterations=200 algo.hi.ppo.learning_rate=1e-4
     tihdp-train resume=runs/train/paper_2L1M1H_3R/tihdp/seed0_<time>     # continue from the last checkpoint
     tihdp-train task=paper_3L2M1H_3R init=pretrained                        # a new run from the shipped weights
+    tihdp-train init=runs/train/<...> init_layers=[lo]                      # only pi_lo's weights; pi_hi fresh
 
 A run directory (``runs/train/<task>/<method>/seed<s>_<time>/``) holds the resolved config (``config.yaml``),
 the checkpoints (``model_<iteration>.pt``) and the training scalars (``train.mcap``).
@@ -37,8 +38,10 @@ GROUPS = {"task": TaskConfig, "physics": PhysicsConfig, "method": MethodConfig, 
 def parse(cfg: DictConfig) -> TrainConfig:
     """Validate the composed config into a :class:`TrainConfig` (one-line :class:`ConfigError` otherwise)."""
     typed = {name: to_typed(cfg.get(name), schema, name) for name, schema in GROUPS.items()}
-    run = TrainConfig(**typed, **top_level(cfg, tuple(GROUPS), ("seed", "device", "resume", "init"),
-                                               ("seed",)))
+    run = TrainConfig(**typed, **top_level(cfg, tuple(GROUPS), ("seed", "device", "resume", "init",
+                                                                          "init_layers"), ("seed",)))
+    if OmegaConf.is_list(run.init_layers):
+        run.init_layers = tuple(OmegaConf.to_container(run.init_layers))
     if not re.fullmatch(r"cpu|cuda(:\d+)?", str(run.device)):
         raise ConfigError("device", f"must be cpu, cuda or cuda:<index> (got {run.device!r})")
     if str(run.device).startswith("cuda") and not torch.cuda.is_available():
@@ -90,12 +93,15 @@ def init_run(runner, path: Path) -> str:
     also = ", and two_layer_global also N and M" if "global" in (saved["method"]["allocation"],
                                                                  runner.cfg.method.allocation) else ""
     try:
-        parts = runner.init_from(state)
+        parts = runner.init_from(state, runner.cfg.init_layers)
     except ValueError as err:
         raise ConfigError("init", f"{path} (method={saved['method']['name']} task={saved['task']['name']}) does "
                                   f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; the actors "
                                   f"need the same method, K and J{also}") from None
-    fresh = f"; fresh (global state differs): {', '.join(parts['fresh'])}" if parts["fresh"] else ""
+    left_out = [part for part in parts["fresh"] if part.split()[0] not in runner.cfg.init_layers]
+    differs = [part for part in parts["fresh"] if part not in left_out]
+    fresh = "".join(f"; fresh ({why}): {', '.join(group)}" for why, group in
+                    (("not in init_layers", left_out), ("global state differs", differs)) if group)
     return (f"initialised from {path} (method={saved['method']['name']} task={saved['task']['name']}): "
             f"{', '.join(parts['loaded'])}{fresh}")
 

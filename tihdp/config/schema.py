@@ -363,8 +363,17 @@ class TrainConfig:
     resume: Any = _f(None, "run directory or checkpoint file to continue from")
     init: Any = _f(None, "run directory, checkpoint file or pretrained policy whose weights start a new run "
                          "(fine-tuning, curricula)")
+    init_layers: Any = _f(("hi", "lo"), "the layers init= loads: hi (pi_hi), lo (pi_lo) or both; a layer left out "
+                                        "starts fresh")
 
     def check(self) -> list[tuple[str, str]]:
+        layers = self.init_layers
+        if (not isinstance(layers, (list, tuple)) or not all(isinstance(x, str) for x in layers) or not layers
+                or not set(layers) <= {"hi", "lo"} or len(set(layers)) != len(layers)):
+            got = f"[{', '.join(map(str, layers))}]" if isinstance(layers, (list, tuple)) else repr(layers)
+            return [("init_layers", f"must be [hi], [lo] or [hi,lo] (got {got})")]
+        if self.init is None and tuple(layers) != ("hi", "lo"):
+            return [("init_layers", "chooses the layers that init= loads; give init= too")]
         # the baselines' pick is a categorical over K (local) or M (global) choices; one choice is no decision
         choices = {"local": self.task.num_nearest_objects, "global": self.task.num_objects}.get(self.method.allocation)
         if choices is not None and choices < 2:

@@ -266,31 +266,40 @@ class HierarchicalRunner:
         tmp.replace(path)
         return path
 
-    def init_from(self, checkpoint: str | Path | dict) -> dict[str, list[str]]:
+    def init_from(self, checkpoint: str | Path | dict, layers: tuple[str, ...] = ("hi", "lo")) -> dict[str, list[str]]:
         """Start from another run's policies (fine-tuning, curricula): a fresh run otherwise (iteration 0, new
-        optimisers, the config's learning rates). Each layer's actor must have the checkpoint's shapes (they
-        depend on K, J and the method); each critic, which sees the global state (N and M), is loaded where its
-        shapes match and kept freshly initialised where they do not.
+        optimisers, the config's learning rates). Each chosen layer's actor must have the checkpoint's shapes
+        (they depend on K, J and the method); its critic, which sees the global state (N and M), is loaded where
+        its shapes match and kept freshly initialised where they do not. A layer not chosen keeps its fresh actor
+        and critic, whatever the checkpoint holds for it.
 
         Args:
             checkpoint: A checkpoint file that :meth:`save` wrote, or its contents already loaded.
+            layers: The layers to load, ``"hi"`` (π_hi) and/or ``"lo"`` (π_lo).
 
         Returns:
             ``{"loaded": [...], "fresh": [...]}``, the parts (``hi actor``, ``lo critic``, ...) of each kind.
 
         Raises:
-            ValueError: an actor's parameters differ from the checkpoint's, naming the first that does.
+            ValueError: ``layers`` names no layer or an unknown one, or a chosen actor's parameters differ from the
+                checkpoint's, naming the first that does.
         """
+        unknown = [name for name in layers if name not in ("hi", "lo")]
+        if unknown or not layers:
+            raise ValueError(f"layers must name hi and/or lo (got {list(layers)})")
         state = checkpoint if isinstance(checkpoint, dict) else torch.load(checkpoint, map_location=self.device,
                                                                             weights_only=False)
-        layers = {"hi": self.alg_hi, "lo": self.alg_lo}
-        own = {name: alg.save() for name, alg in layers.items()}
-        for name in layers:  # both checked before either is loaded
+        algs, chosen = {"hi": self.alg_hi, "lo": self.alg_lo}, tuple(layers)
+        own = {name: algs[name].save() for name in chosen}
+        for name in chosen:  # all checked before any is loaded
             mismatch = _first_mismatch(own[name]["actor_state_dict"], state[name]["actor_state_dict"])
             if mismatch:
                 raise ValueError(f"{name} actor: {mismatch}")
         parts: dict[str, list[str]] = {"loaded": [], "fresh": []}
-        for name, alg in layers.items():
+        for name, alg in algs.items():
+            if name not in chosen:
+                parts["fresh"] += [f"{name} actor", f"{name} critic"]
+                continue
             critic = _first_mismatch(own[name]["critic_state_dict"], state[name]["critic_state_dict"]) is None
             alg.load(state[name], {"actor": True, "critic": critic}, strict=True)
             parts["loaded"].append(f"{name} actor")
