@@ -92,12 +92,15 @@ def init_run(runner, path: Path) -> str:
     saved = state["config"]
     also = ", and two_layer_global also N and M" if "global" in (saved["method"]["allocation"],
                                                                  runner.cfg.method.allocation) else ""
+    # pi_lo's input depends on nothing but method.partner_target; pi_hi's on the method, K and J
+    needs = (f"the actors need the same method, K and J{also}" if "hi" in runner.cfg.init_layers else
+             "pi_lo's actor needs the same method.partner_target")
     try:
         parts = runner.init_from(state, runner.cfg.init_layers)
     except ValueError as err:
         raise ConfigError("init", f"{path} (method={saved['method']['name']} task={saved['task']['name']}) does "
-                                  f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; the actors "
-                                  f"need the same method, K and J{also}") from None
+                                  f"not fit {runner.cfg.method.name} on {runner.cfg.task.name}: {err}; "
+                                  f"{needs}") from None
     left_out = [part for part in parts["fresh"] if part.split()[0] not in runner.cfg.init_layers]
     differs = [part for part in parts["fresh"] if part not in left_out]
     fresh = "".join(f"; fresh ({why}): {', '.join(group)}" for why, group in
