@@ -108,3 +108,35 @@ def test_medium_weight_scales_a_medium_objects_terms_only():
     torch.testing.assert_close(paper["progress"], torch.tensor([[2.0, -1.0]]))
     torch.testing.assert_close(weighted["progress"], torch.tensor([[2.0, -3.0]]))
     torch.testing.assert_close(weighted["nearest"], torch.tensor([[0.0, -3.0]]))
+
+
+def test_push_point_potential_goes_around_the_disc():
+    from tihdp.control.reward import push_point_potential
+
+    # disc at the origin, goal at (3, 0): the push point lies behind it at (-c, 0), c = 0.39 m
+    c = 0.39
+    poses = [[-c, 0, 0], [-1.0, 0, 0], [0, c, 0], [c, 0, 0], [2.0, 0, 0]]
+    s = state(robot_pose=poses, robot_vel=[[0, 0, 0]] * 5, object_pos=[[0, 0]], object_vel=[[0, 0]],
+              goal_pos=[[3, 0]])
+    phi = push_point_potential(s, torch.zeros(1, 5, dtype=torch.long), torch.ones(1, 5, dtype=torch.bool), c)
+    # at the point; 0.61 m straight behind it; a quarter turn round the disc; in front: half a turn; further out
+    expected = [0.0, 1.0 - c, c * math.pi / 2, c * math.pi, c * math.pi + 2.0 - c]
+    torch.testing.assert_close(phi, -torch.tensor([expected]), atol=1e-5, rtol=0)
+    none = push_point_potential(s, torch.zeros(1, 5, dtype=torch.long), torch.zeros(1, 5, dtype=torch.bool), c)
+    assert not none.any()
+
+
+def test_push_point_term_is_a_discounted_potential_difference():
+    c, gamma, rate = 0.39, 0.99, 10.0
+    scales = ControlRewardScales(progress=0.0, nearest=0.0, approach=0.0, push_point=2.0, push_contact=c,
+                                 push_gamma=gamma, push_rate=rate)
+    kw = dict(robot_vel=[[0, 0, 0]], object_pos=[[0, 0]], object_vel=[[0, 0]], goal_pos=[[3, 0]])
+    before = state(robot_pose=[[-1.0, 0, 0]], **kw)
+    after = state(robot_pose=[[-0.9, 0, 0]], **kw)  # 0.1 m nearer the push point in one step
+    target, has = torch.tensor([[0]]), torch.tensor([[True]])
+    terms = robot_control_reward(after, target, has, scales, prev_state=before)
+    assert terms["push_point"].item() == pytest.approx(2.0 * rate * (gamma * -(0.9 - c) + (1.0 - c)), abs=1e-5)
+    assert terms["total"].item() == pytest.approx(terms["push_point"].item())
+    assert "push_point" not in robot_control_reward(after, target, has, ControlRewardScales())
+    with pytest.raises(ValueError, match="push_point needs prev_state"):
+        robot_control_reward(after, target, has, scales)

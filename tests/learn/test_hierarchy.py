@@ -287,3 +287,29 @@ def test_learn_flushes_denormals(tmp_path):
     finally:
         torch.set_flush_denormal(False)
         env.close()
+
+
+def test_push_point_shaping_reaches_pi_lo_with_its_discount():
+    import dataclasses
+
+    from tihdp.control.reward import push_point_potential
+
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    physics = load_physics()
+    env = TransportVecEnv(task, physics, num_envs=1, num_workers=0)
+    reward = dataclasses.replace(small_cfg(task, "tihdp").algo.reward, progress=0.0, nearest=0.0, approach=0.0,
+                                 push_point=2.0)
+    h = HierarchicalEnv(env, METHODS["tihdp"], reward, lo_gamma=0.9)
+    assert h.lo_scales.push_contact == pytest.approx(physics.disc.radius + 0.281 / 2)
+    h.observe_hi()
+    h.select(torch.zeros(task.num_robots, task.num_nearest_objects + 2))
+    before, target, has = h.state, h.target.clone(), h.has_target.clone()
+    forward = torch.zeros(task.num_robots, 1)  # command 0, forward/right: the robots move
+    _, r_lo, _, extras = h.step(forward)
+    after = h.state  # the episode goes on, so the state after the step is the next one
+    phi0 = push_point_potential(before, target, has, h.lo_scales.push_contact)
+    phi1 = push_point_potential(after, target, has, h.lo_scales.push_contact)
+    expected = 2.0 * physics.control_freq * (0.9 * phi1 - phi0)
+    torch.testing.assert_close(r_lo, expected.flatten(), atol=1e-5, rtol=0)
+    assert "Reward/lo_push_point" in extras["log"] and r_lo.abs().sum() > 0
+    env.close()

@@ -331,6 +331,9 @@ class RewardConfig:
                          "eqs", ge=0.0)
     medium_weight: float = _f(1.0, "multiplier of a medium object's r_l (eq 1) in eqs 7 and 8: the objects only a "
                               "team moves; not in the paper: 1 = its eqs", ge=0.0)
+    push_point: float = _f(0.0, "scale of a potential-based shaping term in eq 8: the rate (m/s) at which the "
+                           "robot nears the point behind l* from which it would push l* straight at its goal, "
+                           "measured around the disc; not in the paper: 0 = its eqs", ge=0.0)
 
 
 @dataclass

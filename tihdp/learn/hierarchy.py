@@ -31,6 +31,7 @@ from tihdp.config.schema import MethodConfig, RewardConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
+from tihdp.control.scripted import HALF_LENGTH
 from tihdp.learn.adapter import episode_log, global_state
 from tihdp.sim.state import TransportState
 
@@ -130,13 +131,16 @@ class Hierarchy:
 class HierarchicalEnv(Hierarchy):
     """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment."""
 
-    def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu"):
+    def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu", lo_gamma: float = 0.99):
         super().__init__(env.num_envs, env.task, method, device)
         self.env = env
         self.reward_cfg = reward
         self.lo_scales = ControlRewardScales(progress=reward.progress, nearest=reward.nearest,
                                              approach=reward.approach, near_distance=reward.near_distance,
-                                             delivery=reward.delivery, medium_weight=reward.medium_weight)
+                                             delivery=reward.delivery, medium_weight=reward.medium_weight,
+                                             push_point=reward.push_point,
+                                             push_contact=env.physics.disc.radius + HALF_LENGTH,
+                                             push_gamma=lo_gamma, push_rate=float(env.physics.control_freq))
         self.reset()
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
@@ -167,7 +171,8 @@ class HierarchicalEnv(Hierarchy):
         r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress, prev_delivered=before,
                            delivery=self.reward_cfg.delivery,
                            medium_weight=self.reward_cfg.medium_weight)  # eq 7, the same for every robot
-        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before)  # eqs 8-9
+        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before,
+                                        self.state)  # eqs 8-9
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()
