@@ -15,7 +15,9 @@ isolated copies, each layer's most likely action) and sorts every light and medi
 For the discs not inside D at the end ("missed") it also prints the share that some robot targets (l*) at the last
 step, the median number of steps since a robot last did, and the share that no robot ever targeted: a disc that
 no robot pursues is an allocation failure, one pursued to the end a control failure. It counts how often a disc
-left its goal and whether a robot was touching it then. A diagnostic; it changes nothing.
+left its goal and whether a robot was touching it then, and how robots drive within 0.5 m of their target: the
+shares of straight commands, turns on the spot, arcs (driving and turning) and standing still. A diagnostic; it
+changes nothing.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import torch
 
 from tihdp.cli.train import find_checkpoint
 from tihdp.config import load_physics, load_task
+from tihdp.control.commands import COMMAND_NAMES, NUM_COMMANDS
 from tihdp.eval.rollout import run_episodes
 from tihdp.learn.policy import HierarchicalPolicy
 from tihdp.sim.vec.env import TransportVecEnv
@@ -54,6 +57,7 @@ class Timeline:
         self.exits: list[dict] = []
         self.episode_of = torch.zeros(num_envs, dtype=torch.long)
         self.discs: list[dict] = []
+        self.close_commands = torch.zeros(NUM_COMMANDS, dtype=torch.long)  # commands of robots beside their l*
 
     def episode_start(self, copy, episode, seed, state) -> None:
         self.start[copy] = state.object_pos[copy]
@@ -94,6 +98,9 @@ class Timeline:
                        for j in range(m)] for b in range(target.shape[0])]
         self.last_target = torch.where(hit, self.step_of.unsqueeze(-1), self.last_target)
         self.step_of += 1
+        z = torch.gather(state.object_pos, 1, target.clamp(min=0).unsqueeze(-1).expand(-1, -1, 2))
+        close = (target >= 0) & ((z - state.robot_pose[..., :2]).norm(dim=-1) < NEAR)
+        self.close_commands += torch.bincount(commands[close].long(), minlength=NUM_COMMANDS)
 
     def episode_end(self, copy, state, record) -> None:
         self._track(state, [copy])  # only this copy: others that ended at the same step may already be reset
@@ -135,6 +142,12 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
         pursued = f"{np.mean([e['nearest_pursues'] for e in near]):.2f}" if near else "-"
         print(f"  discs pushed out of their goal: {len(exits)} times; the nearest robot was within {CONTACT} m of "
               f"the disc at the step before in {len(near) / len(exits):.2f} of them, pursuing it in {pursued}")
+    counts = timeline.close_commands.float() / timeline.close_commands.sum().clamp(min=1)
+    share = lambda names: float(sum(counts[COMMAND_NAMES.index(n)] for n in names))  # noqa: E731
+    arcs = [n for n in COMMAND_NAMES if "none" not in n]
+    print(f"  commands within {NEAR} m of l*: straight {share(['forward/none', 'backward/none']):.2f} "
+          f"(forwards {share(['forward/none']):.2f}), turning on the spot {share(['none/left', 'none/right']):.2f}, "
+          f"driving and turning {share(arcs):.2f}, still {share(['none/none']):.2f}")
     if list_discs:
         for o in ("lost", "near"):
             eps = sorted((d["episode"], d["id"]) for d in timeline.discs if d["outcome"] == o)

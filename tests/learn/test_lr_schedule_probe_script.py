@@ -28,10 +28,11 @@ def test_adaptive_steps_follow_the_kl_the_schedule_saw(load_script, checkpoint):
     assert [len(steps) for steps in updates] == [2 * 5, 2 * 5]  # mini-batches x epochs
     rate = saved["lo_learning_rate"]
     for steps in updates:
-        assert steps[0]["seen"] == 0.0  # nothing has moved before an update's first step
+        # nothing has moved before an update's first step: a KL of 0 up to float rounding (its sign varies by CPU)
+        assert steps[0]["seen"] == pytest.approx(0.0, abs=1e-6)
         for s in steps:  # rsl-rl reads the KL, sets the rate, then steps with it
             rate = next_learning_rate(rate, s["seen"], 0.01)
-            assert s["lr"] == pytest.approx(rate) and s["step"] >= 0.0 and s["after"] >= 0.0
+            assert s["lr"] == pytest.approx(rate) and s["step"] >= -1e-6 and s["after"] >= -1e-6
     assert updates[0][-1]["after"] > 0.0
 
 

@@ -102,8 +102,8 @@ class RobotControlVecEnv(VecEnv):
         commands = actions[..., 0].long().reshape(self.env.num_envs, self.num_robots).cpu()
         target, has = self._target
         out = self.env.step(commands)
-        terms = robot_control_reward(out.state, target, has, self.scales,
-                                     self._state.delivered)  # eq 8 with the l* of this step
+        terms = robot_control_reward(out.state, target, has, self.scales, self._state.delivered,
+                                     self._state)  # eq 8 with the l* of this step
         done = out.done
         self._last = torch.where(done.unsqueeze(-1), torch.full_like(commands, STOP), commands)
         self._state = out.next_state

@@ -47,8 +47,8 @@ class UpdateThreads:
     descheduled thread and takes 10-20x longer (docs/performance.md), while one thread barely slows down. So
     each count keeps the time of its latest update; the faster one is used, and the other is re-timed every
     ``probe_every`` iterations, so a machine that becomes busy (or idle again) is followed within one update
-    (or ``probe_every``). The count changes only the speed: the updates are bit-identical with 1 and 2 threads
-    (tests/learn/test_runner.py).
+    (or ``probe_every``). The count changes only the speed: the updates are bit-identical with 1 and 2 threads on
+    some CPUs and equal up to float rounding on others (tests/learn/test_runner.py).
     """
 
     def __init__(self, fixed: int, cores: int, probe_every: int = 20):
