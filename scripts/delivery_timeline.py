@@ -53,7 +53,8 @@ class Timeline:
         self.last_target = torch.full(shape, -1, dtype=torch.long)
         self.targeted_now = torch.zeros(shape, dtype=torch.bool)
         self.was_in = torch.zeros(shape, dtype=torch.bool)
-        self.pusher = torch.full(shape, -1, dtype=torch.long)  # who is nearest each disc, and its target, last step
+        self.nearest_distance = torch.zeros(shape)  # at the last step: each disc's nearest robot, its distance,
+        self.nearest_pursues = torch.zeros(shape, dtype=torch.bool)  # and whether it pursues that disc
         self.exits: list[dict] = []
         self.episode_of = torch.zeros(num_envs, dtype=torch.long)
         self.discs: list[dict] = []
@@ -76,7 +77,8 @@ class Timeline:
         left = self.was_in[rows] & ~now
         for b, j in torch.nonzero(left).tolist():
             b = b if isinstance(rows, slice) else rows[b]
-            self.exits.append(dict(cls=int(state.object_class[b, j]), **self.blame[b][j]))
+            self.exits.append(dict(robot_distance=float(self.nearest_distance[b, j]),
+                                   nearest_pursues=bool(self.nearest_pursues[b, j])))
         self.was_in[rows] = now
         self.ever_in[rows] |= now
         self.min_goal[rows] = torch.minimum(self.min_goal[rows],
@@ -92,10 +94,8 @@ class Timeline:
         self.targeted_now = hit
         # per disc: the nearest robot, its distance, and whether that robot pursues this disc (for exits next step)
         gap = (state.object_pos.unsqueeze(2) - state.robot_pose[..., :2].unsqueeze(1)).norm(dim=-1)  # (B, M, N)
-        dist, who = gap.min(-1)
-        pursues = torch.gather(target, 1, who) == torch.arange(m)
-        self.blame = [[dict(robot_distance=float(dist[b, j]), nearest_pursues=bool(pursues[b, j]))
-                       for j in range(m)] for b in range(target.shape[0])]
+        self.nearest_distance, who = gap.min(-1)
+        self.nearest_pursues = torch.gather(target, 1, who) == torch.arange(m)
         self.last_target = torch.where(hit, self.step_of.unsqueeze(-1), self.last_target)
         self.step_of += 1
         z = torch.gather(state.object_pos, 1, target.clamp(min=0).unsqueeze(-1).expand(-1, -1, 2))
