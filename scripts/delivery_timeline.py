@@ -16,8 +16,13 @@ For the discs not inside D at the end ("missed") it also prints the share that s
 step, the median number of steps since a robot last did, and the share that no robot ever targeted: a disc that
 no robot pursues is an allocation failure, one pursued to the end a control failure. It counts how often a disc
 left its goal and whether a robot was touching it then, and how robots drive within 0.5 m of their target: the
-shares of straight commands, turns on the spot, arcs (driving and turning) and standing still. A diagnostic; it
-changes nothing.
+shares of straight commands, turns on the spot, arcs (driving and turning) and standing still.
+
+Per disc it also sums the progress that eq 1 credits when it reads the disc's velocity at the end of each control
+step (``algo.reward.progress_velocity=end_of_step``, what eqs 7 and 8 pay by default), and compares it with how far
+the disc really came nearer its goal (what ``step_mean`` pays, exactly): a policy that gains where the two differ
+is paid for motion the disc did not make. It counts the discs parked just outside the goal, between D and 0.3 m.
+A diagnostic; it changes nothing.
 """
 
 from __future__ import annotations
@@ -33,18 +38,22 @@ from tihdp.config import load_physics, load_task
 from tihdp.control.commands import COMMAND_NAMES, NUM_COMMANDS
 from tihdp.eval.rollout import run_episodes
 from tihdp.learn.policy import HierarchicalPolicy
+from tihdp.sim.state import object_progress_reward
 from tihdp.sim.vec.env import TransportVecEnv
 
 OUTCOMES = ("kept", "lost", "near", "moved", "still")
-NEAR, MOVED, CONTACT = 0.5, 0.1, 0.45
+NEAR, MOVED, CONTACT, PARKED = 0.5, 0.1, 0.45, 0.3
 
 
 class Timeline:
     """Tracks, per copy and disc: first step inside D, exits after that, the closest approach to the goal, the
-    largest displacement from the start and the last step at which some robot had it as l*."""
+    largest displacement from the start, the last step at which some robot had it as l*, and the progress eq 1
+    credits it when read at the end of each step of ``dt`` seconds."""
 
-    def __init__(self, num_envs: int, num_objects: int):
+    def __init__(self, num_envs: int, num_objects: int, dt: float):
         shape = (num_envs, num_objects)
+        self.dt = dt
+        self.credited = torch.zeros(shape)
         self.start = torch.zeros(num_envs, num_objects, 2)
         self.step_of = torch.zeros(num_envs, dtype=torch.long)
         self.ever_in = torch.zeros(shape, dtype=torch.bool)
@@ -62,6 +71,7 @@ class Timeline:
 
     def episode_start(self, copy, episode, seed, state) -> None:
         self.start[copy] = state.object_pos[copy]
+        self.credited[copy] = 0.0
         self.step_of[copy] = 0
         self.ever_in[copy] = False
         self.min_goal[copy] = float("inf")
@@ -86,8 +96,13 @@ class Timeline:
         self.max_moved[rows] = torch.maximum(self.max_moved[rows],
                                              (state.object_pos[rows] - self.start[rows]).norm(dim=-1))
 
+    def _credit(self, state, rows=slice(None)) -> None:
+        r = object_progress_reward(state.object_vel[rows], state.object_pos[rows], state.goal_pos[rows])
+        self.credited[rows] += r * self.dt
+
     def step(self, state, commands, info) -> None:
         self._track(state)
+        self._credit(state)  # the state after the previous step (a reset one at an episode's first step: at rest)
         m = state.object_pos.shape[1]
         target = torch.where(info["has_target"], info["target"], -1)  # (B, N)
         hit = (target.unsqueeze(-1) == torch.arange(m)).any(1)  # (B, M)
@@ -104,7 +119,9 @@ class Timeline:
 
     def episode_end(self, copy, state, record) -> None:
         self._track(state, [copy])  # only this copy: others that ended at the same step may already be reset
+        self._credit(state, [copy])
         steps = int(record["steps"])
+        start_distance = (self.start[copy] - state.goal_pos[copy]).norm(dim=-1)
         for j, obj in enumerate(record["objects"]):
             if obj["weight_class"] not in ("light", "medium"):
                 continue
@@ -121,7 +138,10 @@ class Timeline:
             last = int(self.last_target[copy, j])
             self.discs.append(dict(cls=obj["weight_class"], outcome=outcome, episode=int(self.episode_of[copy]), id=j,
                                    since_target=None if last < 0 else steps - last,
-                                   targeted_at_end=bool(self.targeted_now[copy, j])))
+                                   targeted_at_end=bool(self.targeted_now[copy, j]),
+                                   credited=float(self.credited[copy, j]),
+                                   came=float(start_distance[j]) - obj["final_goal_distance"],
+                                   final=obj["final_goal_distance"]))
 
 
 def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs: int,
@@ -131,7 +151,7 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
                           isolate=True)
     try:
         policy = HierarchicalPolicy.from_checkpoint(find_checkpoint(checkpoint, "checkpoint"), task, env.num_envs)
-        timeline = Timeline(env.num_envs, task.num_objects)
+        timeline = Timeline(env.num_envs, task.num_objects, 1.0 / physics.control_freq)
         result = run_episodes(env, policy, episodes, seed, observer=timeline)
     finally:
         env.close()
@@ -167,7 +187,8 @@ def main(argv=None) -> int:
     if args.episodes < 1:
         parser.error(f"--episodes: must be >= 1 (got {args.episodes})")
     torch.set_num_threads(1)
-    rows = []
+    rows, credit_rows = [], []
+    goal_radius = load_task(args.task).goal_radius
     for checkpoint in args.checkpoints:
         discs = evaluate(checkpoint, args.task, args.episodes, args.seed, args.num_envs, args.list)
         for cls in ("light", "medium"):
@@ -181,11 +202,24 @@ def main(argv=None) -> int:
                 f"{np.mean([d['targeted_at_end'] for d in missed]):.2f}" if missed else "-",
                 f"{np.median(since):.0f}" if since else "-",
                 f"{np.mean([d['since_target'] is None for d in missed]):.2f}" if missed else "-"])
+            credited, came = np.array([d["credited"] for d in of]), np.array([d["came"] for d in of])
+            final = np.array([d["final"] for d in of])
+            credit_rows.append([checkpoint, cls, str(len(of)), f"{credited.mean():.3f}", f"{came.mean():.3f}",
+                                f"{np.mean(credited - came > 0.2):.2f}", f"{np.median(final):.3f}",
+                                f"{np.mean((final > goal_radius) & (final <= PARKED)):.2f}"])
     head = ["checkpoint", "class", "discs", *OUTCOMES, "missed: targeted at the end",
             "missed: steps since last targeted (median)", "missed: never targeted"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
+        print("| " + " | ".join(r) + " |")
+    head = ["checkpoint", "class", "discs", "eq 1 at step ends: credited progress (m, mean)",
+            "came nearer its goal (m, mean)", "credited > came + 0.2 m", "final goal distance (m, median)",
+            f"parked in (D, {PARKED} m]"]
+    print()
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in credit_rows:
         print("| " + " | ".join(r) + " |")
     return 0
 

@@ -26,3 +26,4 @@ reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1
   delivery: 0.0           # +bonus when an object enters its goal, - when it leaves (not in the paper; 0 = eqs 7-8)
   medium_weight: 1.0      # x r_l of medium objects (only a team moves them) in eqs 7-8 (not in the paper; 1 = eqs)
   push_point: 0.0         # x rate of nearing the point behind l* to push it at its goal (potential-based; not in the paper; 0 = eq 8)
+  progress_velocity: end_of_step  # z_dot of eq 1: velocity at the end of the control step | step_mean (mean over it)

@@ -129,7 +129,7 @@ def test_push_point_potential_goes_around_the_disc():
 def test_push_point_term_is_a_discounted_potential_difference():
     c, gamma, rate = 0.39, 0.99, 10.0
     scales = ControlRewardScales(progress=0.0, nearest=0.0, approach=0.0, push_point=2.0, push_contact=c,
-                                 push_gamma=gamma, push_rate=rate)
+                                 push_gamma=gamma, control_rate=rate)
     kw = dict(robot_vel=[[0, 0, 0]], object_pos=[[0, 0]], object_vel=[[0, 0]], goal_pos=[[3, 0]])
     before = state(robot_pose=[[-1.0, 0, 0]], **kw)
     after = state(robot_pose=[[-0.9, 0, 0]], **kw)  # 0.1 m nearer the push point in one step
@@ -140,3 +140,23 @@ def test_push_point_term_is_a_discounted_potential_difference():
     assert "push_point" not in robot_control_reward(after, target, has, ControlRewardScales())
     with pytest.raises(ValueError, match="push_point needs prev_state"):
         robot_control_reward(after, target, has, scales)
+
+
+def test_step_mean_progress_counts_the_displacement_not_the_final_velocity():
+    # the disc moved 0.1 m towards its goal during the step but has stopped by its end (friction after a jolt)
+    kw = dict(robot_pose=[[0, 0, 0]], robot_vel=[[0, 0, 0]], goal_pos=[[3, 0]])
+    before = state(object_pos=[[1.0, 0]], object_vel=[[0, 0]], **kw)
+    after = state(object_pos=[[1.1, 0]], object_vel=[[0, 0]], **kw)
+    target, has = torch.tensor([[0]]), torch.tensor([[True]])
+    scales = ControlRewardScales(approach=0.0, control_rate=10.0, progress_velocity="step_mean")
+    terms = robot_control_reward(after, target, has, scales, prev_state=before)
+    assert terms["progress"].item() == pytest.approx(10.0 * 0.1 * 10.0, abs=1e-4)  # scale x 0.1 m / 0.1 s
+    assert terms["nearest"].item() == 0.0  # moving towards its goal is no penalty
+    assert robot_control_reward(after, target, has, ControlRewardScales(approach=0.0))["progress"].item() == 0.0
+    back = robot_control_reward(before, target, has, scales, prev_state=after)  # the same step backwards
+    assert back["progress"].item() == pytest.approx(-10.0, abs=1e-4)
+    assert back["nearest"].item() == pytest.approx(-10.0, abs=1e-4)
+    with pytest.raises(ValueError, match="'step_mean' needs prev_state"):
+        robot_control_reward(after, target, has, scales)
+    with pytest.raises(ValueError, match="progress_velocity must be one of"):
+        robot_control_reward(after, target, has, ControlRewardScales(progress_velocity="mean"), prev_state=before)

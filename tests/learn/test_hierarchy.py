@@ -313,3 +313,37 @@ def test_push_point_shaping_reaches_pi_lo_with_its_discount():
     torch.testing.assert_close(r_lo, expected.flatten(), atol=1e-5, rtol=0)
     assert "Reward/lo_push_point" in extras["log"] and r_lo.abs().sum() > 0
     env.close()
+
+
+def test_step_mean_progress_reaches_both_rewards():
+    import dataclasses
+
+    from tihdp.config.schema import ScriptedPolicyConfig
+    from tihdp.control.scripted import ScriptedPusher
+    from tihdp.sim.state import object_progress_over_step, object_progress_reward
+
+    task = load_task("paper_2L1M1H_3R", episode_length=200)
+    physics = load_physics()
+    env = TransportVecEnv(task, physics, num_envs=1, num_workers=0)
+    reward = dataclasses.replace(small_cfg(task, "tihdp").algo.reward, nearest=0.0, approach=0.0,
+                                 progress_velocity="step_mean")
+    h = HierarchicalEnv(env, METHODS["tihdp"], reward)
+    assert h.lo_scales.progress_velocity == "step_mean"
+    pusher = ScriptedPusher(ScriptedPolicyConfig(), physics)  # drives the robots into the discs
+    differs = 0.0
+    for _ in range(120):
+        h.observe_hi()
+        h.select(torch.zeros(task.num_robots, task.num_nearest_objects + 2))
+        before, target = h.state, h.target.clone()
+        r_hi, r_lo, _, _ = h.step(pusher.act(before).reshape(-1, 1).float())
+        r_obj = object_progress_over_step(before.object_pos, h.state.object_pos, h.state.goal_pos,
+                                          1.0 / physics.control_freq)
+        torch.testing.assert_close(r_hi, (reward.team_progress * r_obj.sum(-1)).expand(task.num_robots),
+                                   atol=1e-6, rtol=0)
+        torch.testing.assert_close(r_lo, reward.progress * torch.gather(r_obj, 1, target).flatten(),
+                                   atol=1e-6, rtol=0)
+        s = h.state
+        end_of_step = object_progress_reward(s.object_vel, s.object_pos, s.goal_pos)
+        differs = max(differs, float((r_obj - end_of_step).abs().max()))
+    assert differs > 0.01  # discs moved, and the velocity at the end of a step would have given other rewards
+    env.close()

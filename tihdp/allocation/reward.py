@@ -8,7 +8,7 @@ from tihdp.sim.state import delivery_change, weighted_progress_reward
 
 
 def team_reward(state, scale: float = 1.0, prev_delivered: torch.Tensor | None = None,
-                delivery: float = 0.0, medium_weight: float = 1.0) -> torch.Tensor:
+                delivery: float = 0.0, medium_weight: float = 1.0, prev_state=None, dt: float = 0.1) -> torch.Tensor:
     """r_hi_i = scale * sum_l r_l, with r_l of eq (1), for every robot i; optionally plus a delivery term.
 
     Eq (7) sums over all M objects as written: delivered and heavy objects are included (a delivered object at rest
@@ -22,11 +22,13 @@ def team_reward(state, scale: float = 1.0, prev_delivered: torch.Tensor | None =
             it (not in the paper; 0 keeps eq (7) as written).
         medium_weight: Multiplier of a medium object's r_l, the objects only a team moves (not in the paper; 1
             keeps eq (7) as written).
+        prev_state: The state before the step: when given, eq (1) reads each object's mean velocity over the
+            step of ``dt`` seconds instead of its velocity at the end (``algo.reward.progress_velocity``).
 
     Returns:
         Shape: (B, N); every robot of an env gets the same value.
     """
-    r_obj = weighted_progress_reward(state, medium_weight)  # (B, M), eq (1)
+    r_obj = weighted_progress_reward(state, medium_weight, prev_state, dt)  # (B, M), eq (1)
     b, n = state.robot_pose.shape[:2]
     total = scale * r_obj.sum(-1, keepdim=True)
     if delivery:

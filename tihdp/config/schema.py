@@ -20,6 +20,10 @@ def _f(default: Any, doc: str, **rules: Any) -> Any:
     return field(default=default, metadata={"doc": doc, **rules})
 
 
+PROGRESS_VELOCITIES = ("end_of_step", "step_mean")
+"""How eq (1) reads z_dot at a control step: the objects' velocity at the end of the step (PhysX), or their mean
+velocity over it (exactly eq 1's mean over the step; :func:`tihdp.sim.state.object_progress_over_step`)."""
+
 WEIGHT_CLASSES = ("light", "medium", "heavy")
 """Object weight classes, in the order objects are numbered: all light ones first, then medium, then heavy."""
 
@@ -334,6 +338,10 @@ class RewardConfig:
     push_point: float = _f(0.0, "scale of a potential-based shaping term in eq 8: the rate (m/s) at which the "
                            "robot nears the point behind l* from which it would push l* straight at its goal, "
                            "measured around the disc; not in the paper: 0 = its eqs", ge=0.0)
+    progress_velocity: str = _f("end_of_step", "z_dot of eq 1 in eqs 7 and 8: the objects' velocity at the end of "
+                                "the control step, or their mean velocity over it (exactly eq 1's mean over the "
+                                "step: a jolt that friction stops within the step still counts)",
+                                choices=PROGRESS_VELOCITIES)
 
 
 @dataclass

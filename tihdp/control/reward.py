@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
+from tihdp.config.schema import PROGRESS_VELOCITIES
 from tihdp.sim.state import delivery_change, weighted_progress_reward
 
 
@@ -38,8 +39,11 @@ class ControlRewardScales:
     """Centre-to-centre distance (m) of a robot whose front touches the disc: disc radius + half chassis length."""
     push_gamma: float = 0.99
     """Discount of the shaping term, pi_lo's PPO gamma, so that it leaves the optimal policy unchanged."""
-    push_rate: float = 10.0
-    """Control steps per second: the shaping term is a rate (m/s), like eq 1's r_l."""
+    control_rate: float = 10.0
+    """Control steps per second: the shaping term is a rate (m/s), like eq 1's r_l, and a step lasts 1 / rate s."""
+    progress_velocity: str = "end_of_step"
+    """z_dot of eq 1 in both object terms: ``end_of_step`` (the velocity after the step) or ``step_mean`` (the
+    mean over the step; see :func:`tihdp.sim.state.object_progress_over_step`)."""
 
 
 def push_point_potential(state, target: torch.Tensor, has_target: torch.Tensor, contact: float) -> torch.Tensor:
@@ -73,12 +77,20 @@ def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
         prev_delivered: ``delivered`` before the step, Shape: (B, M); needed when ``scales.delivery`` is not 0
             (the ``"delivery"`` term is only returned then).
         prev_state: The state before the step; needed when ``scales.push_point`` is not 0 (the ``"push_point"``
-            term, ``push_point * push_rate * (push_gamma * Phi(s') - Phi(s))`` with Phi of
+            term, ``push_point * control_rate * (push_gamma * Phi(s') - Phi(s))`` with Phi of
             :func:`push_point_potential` and the step's l* in both, is only returned then). Potential-based
             shaping (Ng, Harada and Russell, 1999) adds the same -Phi(s) to every policy's return from s, so it
-            changes what is easy to learn, not what is best.
+            changes what is easy to learn, not what is best. Also needed with ``scales.progress_velocity``
+            ``step_mean``, where eq 1 reads each object's mean velocity over the step.
     """
-    r_obj = weighted_progress_reward(state, scales.medium_weight)  # (B, M) eq (1)
+    if scales.progress_velocity not in PROGRESS_VELOCITIES:
+        raise ValueError(f"robot_control_reward: progress_velocity must be one of {PROGRESS_VELOCITIES}, "
+                         f"got {scales.progress_velocity!r}")
+    step_mean = scales.progress_velocity == "step_mean"
+    if step_mean and prev_state is None:
+        raise ValueError("robot_control_reward: progress_velocity 'step_mean' needs prev_state")
+    r_obj = weighted_progress_reward(state, scales.medium_weight, prev_state if step_mean else None,
+                                     1.0 / scales.control_rate)  # (B, M) eq (1)
     pos, vel = state.robot_pose[..., :2], state.robot_vel[..., :2]
     r_target = torch.gather(r_obj, 1, target) * has_target
     nearest = torch.cdist(pos, state.object_pos).argmin(-1)
@@ -101,6 +113,6 @@ def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
             raise ValueError("robot_control_reward: push_point needs prev_state")
         phi = push_point_potential(state, target, has_target, scales.push_contact)
         phi_before = push_point_potential(prev_state, target, has_target, scales.push_contact)
-        terms["push_point"] = scales.push_point * scales.push_rate * (scales.push_gamma * phi - phi_before)
+        terms["push_point"] = scales.push_point * scales.control_rate * (scales.push_gamma * phi - phi_before)
     terms["total"] = sum(terms.values())
     return terms

@@ -140,7 +140,8 @@ class HierarchicalEnv(Hierarchy):
                                              delivery=reward.delivery, medium_weight=reward.medium_weight,
                                              push_point=reward.push_point,
                                              push_contact=env.physics.disc.radius + HALF_LENGTH,
-                                             push_gamma=lo_gamma, push_rate=float(env.physics.control_freq))
+                                             push_gamma=lo_gamma, control_rate=float(env.physics.control_freq),
+                                             progress_velocity=reward.progress_velocity)
         self.reset()
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
@@ -170,7 +171,9 @@ class HierarchicalEnv(Hierarchy):
         before = self.state.delivered
         r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress, prev_delivered=before,
                            delivery=self.reward_cfg.delivery,
-                           medium_weight=self.reward_cfg.medium_weight)  # eq 7, the same for every robot
+                           medium_weight=self.reward_cfg.medium_weight,
+                           prev_state=self.state if self.reward_cfg.progress_velocity == "step_mean" else None,
+                           dt=1.0 / self.lo_scales.control_rate)  # eq 7, the same for every robot
         lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before,
                                         self.state)  # eqs 8-9
         done = out.done
