@@ -45,6 +45,11 @@ class ControlRewardScales:
     """z_dot of eq 1 in both object terms: ``end_of_step`` (the velocity after the step) or ``step_mean`` (the
     mean over the step; see :func:`tihdp.sim.state.object_progress_over_step`)."""
 
+    def __post_init__(self):
+        if self.progress_velocity not in PROGRESS_VELOCITIES:
+            raise ValueError(f"ControlRewardScales: progress_velocity must be one of {PROGRESS_VELOCITIES}, "
+                             f"got {self.progress_velocity!r}")
+
 
 def push_point_potential(state, target: torch.Tensor, has_target: torch.Tensor, contact: float) -> torch.Tensor:
     """Minus each robot's distance to the point behind its target disc from which it would push the disc straight
@@ -83,9 +88,6 @@ def robot_control_reward(state, target: torch.Tensor, has_target: torch.Tensor,
             changes what is easy to learn, not what is best. Also needed with ``scales.progress_velocity``
             ``step_mean``, where eq 1 reads each object's mean velocity over the step.
     """
-    if scales.progress_velocity not in PROGRESS_VELOCITIES:
-        raise ValueError(f"robot_control_reward: progress_velocity must be one of {PROGRESS_VELOCITIES}, "
-                         f"got {scales.progress_velocity!r}")
     step_mean = scales.progress_velocity == "step_mean"
     if step_mean and prev_state is None:
         raise ValueError("robot_control_reward: progress_velocity 'step_mean' needs prev_state")
