@@ -9,12 +9,14 @@ max_iterations: 500       # PPO updates
 save_interval: 50         # iterations between checkpoints
 hi:                       # task-allocation policy pi_hi
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
-        clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0}
+        clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
+        use_clipped_value_loss: true}
   network: {hidden_dims: [256, 128, 64], recurrent: true, rnn_hidden_dim: 128,   # Table II: [256, 128, 64] with LSTM
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
-        clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0}
+        clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
+        use_clipped_value_loss: true}
   network: {hidden_dims: [256, 128, 64], recurrent: false, rnn_hidden_dim: 128,  # Table II: [256, 128, 64]
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
 reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1 lets PPO farm the approach bonus)

@@ -347,3 +347,16 @@ def test_step_mean_progress_reaches_both_rewards():
         differs = max(differs, float((r_obj - end_of_step).abs().max()))
     assert differs > 0.01  # discs moved, and the velocity at the end of a step would have given other rewards
     env.close()
+
+
+def test_clipped_value_loss_reaches_each_layer_s_ppo(tmp_path):
+    from dataclasses import replace
+
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    assert cfg.algo.hi.ppo.use_clipped_value_loss and cfg.algo.lo.ppo.use_clipped_value_loss  # rsl-rl's default
+    cfg.algo.lo.ppo = replace(cfg.algo.lo.ppo, use_clipped_value_loss=False)
+    env = TransportVecEnv(task, load_physics(), num_envs=2, num_workers=0)
+    runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
+    assert runner.alg_hi.use_clipped_value_loss is True and runner.alg_lo.use_clipped_value_loss is False
+    env.close()

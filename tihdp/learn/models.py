@@ -56,7 +56,7 @@ def build_ppo(obs: TensorDict, prefix: str, num_agents: int, num_actions: int, l
                       "desired_kl": p.desired_kl, "num_learning_epochs": p.num_learning_epochs,
                       "num_mini_batches": p.num_mini_batches, "clip_param": p.clip_param, "gamma": p.gamma,
                       "lam": p.lam, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,
-                      "max_grad_norm": p.max_grad_norm},
+                      "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": p.use_clipped_value_loss},
         "actor": actor,
         "critic": critic,
         "multi_gpu": None,
