@@ -23,12 +23,7 @@ import sys
 
 import torch
 
-from tihdp.cli.train import find_checkpoint
-from tihdp.config.schema import TrainConfig
-from tihdp.config.validate import to_typed
-from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner
-from tihdp.sim.vec.env import TransportVecEnv
+from tihdp.cli.train import load_checkpoint, resumed_training
 
 EARLY_STEPS = 50
 """The first control steps of an episode (5 s at 10 Hz), whose critic bias is reported apart."""
@@ -50,12 +45,10 @@ def critic_values(alg) -> torch.Tensor:
 
 
 def probe(checkpoint: str, rollouts: int, measure: int, seed: int, workers: int) -> dict:
-    state = torch.load(find_checkpoint(checkpoint, "checkpoint"), map_location="cpu", weights_only=False)
-    cfg = to_typed(state["config"], TrainConfig, "checkpoint")
-    env = TransportVecEnv(cfg.task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=workers, seed=seed)
-    try:
-        runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
-        runner.load(state)
+    """Per layer (``"hi"``, ``"lo"``), the fit statistics and the RMSEs after one update (see the module text)."""
+    state = load_checkpoint(checkpoint)
+    with resumed_training(state, seed, workers) as runner:
+        cfg = runner.cfg
         layers = {"hi": runner.alg_hi, "lo": runner.alg_lo}
         for alg in layers.values():
             alg.train_mode()
@@ -99,8 +92,6 @@ def probe(checkpoint: str, rollouts: int, measure: int, seed: int, workers: int)
             row["trained_clipped"] = getattr(cfg.algo, k).ppo.use_clipped_value_loss
             result[k] = row
         return result
-    finally:
-        env.close()
 
 
 def _num(x: float | None) -> str:
@@ -121,8 +112,7 @@ def main(argv=None) -> int:
         parser.error(f"--measure: must be between 1 and --rollouts ({args.rollouts}) (got {args.measure})")
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    cfg_steps = torch.load(find_checkpoint(args.checkpoint, "checkpoint"), map_location="cpu",
-                           weights_only=False)["config"]["algo"]["num_steps_per_env"]
+    cfg_steps = load_checkpoint(args.checkpoint)["config"]["algo"]["num_steps_per_env"]
     result = probe(args.checkpoint, args.rollouts, args.measure, args.seed, args.num_workers)
     print("| layer | trained clipped | return mean | return std | critic RMSE | explained variance "
           "| share with abs(R - V) > clip | RMSE on last rollout: before / one update clipped / unclipped |")

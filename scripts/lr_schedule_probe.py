@@ -25,37 +25,27 @@ from dataclasses import replace
 
 import torch
 
-from tihdp.cli.train import find_checkpoint
+from tihdp.cli.train import load_checkpoint, resumed_training
 from tihdp.config.schema import TrainConfig
 from tihdp.config.validate import to_typed
-from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner, update
-from tihdp.sim.vec.env import TransportVecEnv
+from tihdp.learn.runner import update
 
 
 def _kl(actor, old: torch.Tensor, new: torch.Tensor) -> float:
     return actor.distribution.kl_divergence((old,), (new,)).mean().item()  # not the schedule's, wrapped below
 
 
-def load(checkpoint: str) -> dict:
-    """A checkpoint file, run folder or ``pretrained[/<method>/seed<s>]``, loaded."""
-    return torch.load(find_checkpoint(checkpoint, "checkpoint"), map_location="cpu", weights_only=False)
-
-
 def probe(checkpoint: str | dict, layer: str, updates: int, schedule: str | None, probe_size: int, seed: int,
           workers: int) -> list[list[dict]]:
     """Per update, the list of its steps (dicts with lr, seen, after, step). ``checkpoint``: as :func:`load`
     takes it, or its contents already loaded."""
-    state = checkpoint if isinstance(checkpoint, dict) else load(checkpoint)
+    state = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint)
     cfg = to_typed(state["config"], TrainConfig, "checkpoint")
     if schedule is not None:
         ppo = replace(getattr(cfg.algo, layer).ppo, schedule=schedule)
         setattr(cfg.algo, layer, replace(getattr(cfg.algo, layer), ppo=ppo))
-    env = TransportVecEnv(cfg.task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=workers, seed=seed)
-    try:
-        henv = HierarchicalEnv(env, cfg.method, cfg.algo.reward)
-        runner = HierarchicalRunner(henv, cfg)
-        runner.load(state)
+    with resumed_training(state, seed, workers, cfg) as runner:
+        henv = runner.henv
         alg = getattr(runner, f"alg_{layer}")
         actor, ppo = alg.actor, getattr(cfg.algo, layer).ppo
         if actor.is_recurrent:
@@ -102,8 +92,6 @@ def probe(checkpoint: str | dict, layer: str, updates: int, schedule: str | None
             result.append(steps[:])
             steps.clear()
         return result
-    finally:
-        env.close()
 
 
 def main(argv=None) -> int:
@@ -121,7 +109,7 @@ def main(argv=None) -> int:
         parser.error(f"--updates: must be >= 1 (got {args.updates})")
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    state = load(args.checkpoint)
+    state = load_checkpoint(args.checkpoint)
     desired = state["config"]["algo"][args.layer]["ppo"]["desired_kl"]
     updates = probe(state, args.layer, args.updates, args.schedule, args.probe_size, args.seed, args.num_workers)
     for u, steps in enumerate(updates):

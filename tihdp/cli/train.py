@@ -12,12 +12,14 @@ the checkpoints (``model_<iteration>.pt``) and the training scalars (``train.mca
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import re
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import hydra
@@ -73,6 +75,33 @@ def find_checkpoint(value: str, field: str = "resume") -> Path:
             return path / "model.pt"
         raise ConfigError(field, f"no model_<iteration>.pt or model.pt in {path}")
     raise ConfigError(field, f"no such checkpoint or run directory: {path}")
+
+
+def load_checkpoint(value: str, field: str = "checkpoint") -> dict:
+    """A checkpoint as :func:`find_checkpoint` names it, loaded on the CPU."""
+    return torch.load(find_checkpoint(value, field), map_location="cpu", weights_only=False)
+
+
+@contextlib.contextmanager
+def resumed_training(state: dict, seed: int, num_workers: int, cfg: TrainConfig | None = None) -> Iterator:
+    """A :class:`~tihdp.learn.runner.HierarchicalRunner` that holds a loaded checkpoint's training (weights,
+    optimisers, learning rates) on fresh episodes of its scenario, logging nothing; the env is closed on exit.
+
+    For scripts that probe how a checkpoint trains without writing anything. ``cfg``: the checkpoint's own config
+    (the default) or a changed copy of it.
+    """
+    from tihdp.learn.hierarchy import HierarchicalEnv
+    from tihdp.learn.runner import HierarchicalRunner
+    from tihdp.sim.vec.env import TransportVecEnv
+
+    cfg = cfg or to_typed(state["config"], TrainConfig, "checkpoint")
+    env = TransportVecEnv(cfg.task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=num_workers, seed=seed)
+    try:
+        runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
+        runner.load(state)
+        yield runner
+    finally:
+        env.close()
 
 
 def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
