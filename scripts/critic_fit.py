@@ -6,9 +6,9 @@ Loads a checkpoint's training (config, weights, optimisers and learning rates) o
 and collects ``--rollouts`` rollouts of ``algo.num_steps_per_env`` steps without updating, so that the episodes
 reach every phase of their length. On the last ``--measure`` of them it prints, per layer, the spread of the GAE
 return targets, the critic's error on them (RMSE, explained variance ``1 - Var(R - V) / Var(R)``) and the share
-of samples whose error exceeds ``clip_param``: rsl-rl's clipped value loss (``use_clipped_value_loss``) lets no
-value move more than ``clip_param`` from its rollout value within an update, so on those samples one update can
-close at most ``clip_param`` of the error.
+of samples whose error exceeds ``clip_param``: with rsl-rl's clipped value loss (``use_clipped_value_loss``) a
+sample stops pulling its value towards its target once the value is ``clip_param`` from its rollout value, so on
+those samples their own loss closes at most ``clip_param`` of the error in one update.
 
 Then, from the same weights and the last rollout, it runs one PPO update of each layer twice, once with the value
 loss clipped and once without, and prints the critic's RMSE on that rollout's returns after each. Nothing is
@@ -44,9 +44,10 @@ def critic_values(alg) -> torch.Tensor:
         return alg.critic(obs.flatten(0, 1)).reshape(*obs.batch_size, -1)
 
 
-def probe(checkpoint: str, rollouts: int, measure: int, seed: int, workers: int) -> dict:
-    """Per layer (``"hi"``, ``"lo"``), the fit statistics and the RMSEs after one update (see the module text)."""
-    state = load_checkpoint(checkpoint)
+def probe(checkpoint: str | dict, rollouts: int, measure: int, seed: int, workers: int) -> dict:
+    """Per layer (``"hi"``, ``"lo"``), the fit statistics and the RMSEs after one update (see the module text).
+    ``checkpoint``: as :func:`tihdp.cli.train.load_checkpoint` takes it, or its contents already loaded."""
+    state = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint)
     with resumed_training(state, seed, workers) as runner:
         cfg = runner.cfg
         layers = {"hi": runner.alg_hi, "lo": runner.alg_lo}
@@ -112,8 +113,9 @@ def main(argv=None) -> int:
         parser.error(f"--measure: must be between 1 and --rollouts ({args.rollouts}) (got {args.measure})")
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    cfg_steps = load_checkpoint(args.checkpoint)["config"]["algo"]["num_steps_per_env"]
-    result = probe(args.checkpoint, args.rollouts, args.measure, args.seed, args.num_workers)
+    state = load_checkpoint(args.checkpoint)
+    cfg_steps = state["config"]["algo"]["num_steps_per_env"]
+    result = probe(state, args.rollouts, args.measure, args.seed, args.num_workers)
     print("| layer | trained clipped | return mean | return std | critic RMSE | explained variance "
           "| share with abs(R - V) > clip | RMSE on last rollout: before / one update clipped / unclipped |")
     print("|---|---|---|---|---|---|---|---|")

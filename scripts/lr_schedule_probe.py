@@ -37,8 +37,8 @@ def _kl(actor, old: torch.Tensor, new: torch.Tensor) -> float:
 
 def probe(checkpoint: str | dict, layer: str, updates: int, schedule: str | None, probe_size: int, seed: int,
           workers: int) -> list[list[dict]]:
-    """Per update, the list of its steps (dicts with lr, seen, after, step). ``checkpoint``: as :func:`load`
-    takes it, or its contents already loaded."""
+    """Per update, the list of its steps (dicts with lr, seen, after, step). ``checkpoint``: as
+    :func:`tihdp.cli.train.load_checkpoint` takes it, or its contents already loaded."""
     state = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(checkpoint)
     cfg = to_typed(state["config"], TrainConfig, "checkpoint")
     if schedule is not None:

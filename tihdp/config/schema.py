@@ -295,9 +295,10 @@ class PPOConfig:
     value_loss_coef: float = _f(1.0, "value-loss weight", ge=0.0)
     entropy_coef: float = _f(0.01, "entropy bonus", ge=0.0)
     max_grad_norm: float = _f(1.0, "gradient clipping", gt=0.0)
-    use_clipped_value_loss: bool = _f(True, "clip the critic's change to clip_param around its rollout values")
+    use_clipped_value_loss: bool = _f(True, "rsl-rl's clipped value loss (clip_param around the rollout values)")
     """rsl-rl's PPO option: the value loss is the larger of the plain and the clipped squared error, so within an
-    update no value moves more than ``clip_param`` from the one it had at collection (docs/method.md)."""
+    update a sample stops pulling its value once the value is ``clip_param`` from its rollout value
+    (docs/method.md)."""
 
 
 @dataclass
