@@ -13,12 +13,14 @@ hi:                       # task-allocation policy pi_hi
         use_clipped_value_loss: true}
   network: {hidden_dims: [256, 128, 64], recurrent: true, rnn_hidden_dim: 128,   # Table II: [256, 128, 64] with LSTM
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
+  actor_frozen_iterations: 0  # updates from iteration 0 after which the actor is put back (its critic learns)
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
         use_clipped_value_loss: true}
   network: {hidden_dims: [256, 128, 64], recurrent: false, rnn_hidden_dim: 128,  # Table II: [256, 128, 64]
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
+  actor_frozen_iterations: 0  # e.g. with init=<checkpoint> init_layers=[lo]: pi_lo's critic learns first
 reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1 lets PPO farm the approach bonus)
   team_progress: 10.0     # eq 7, pi_hi
   progress: 10.0          # r_{l*} in eq 8

@@ -170,3 +170,22 @@ def test_per_update_kl_leaves_out_the_observation_normaliser():
     read, with_normaliser = writer.values["Loss/lo_update_kl"][0], update_kl(runner.alg_lo)
     assert with_normaliser > 1e-8 and read < 1e-6 * with_normaliser
     env.close()
+
+
+def test_a_frozen_actor_is_put_back_while_its_critic_learns():
+    task = load_task("tiny", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo.actor_frozen_iterations = 2
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    try:
+        snapshot = lambda model: {k: v.clone() for k, v in model.state_dict().items()}  # noqa: E731
+        actor, critic, hi = (snapshot(m) for m in (runner.alg_lo.actor, runner.alg_lo.critic, runner.alg_hi.actor))
+        same = lambda model, saved: all(torch.equal(v, saved[k]) for k, v in model.state_dict().items())  # noqa: E731
+        runner.learn(2, progress=lambda line: None)
+        assert same(runner.alg_lo.actor, actor)  # weights and observation normaliser as loaded
+        assert not same(runner.alg_lo.critic, critic) and not same(runner.alg_hi.actor, hi)
+        runner.learn(1, progress=lambda line: None)  # iteration 2: no longer frozen
+        assert not same(runner.alg_lo.actor, actor)
+    finally:
+        env.close()

@@ -220,7 +220,8 @@ class HierarchicalRunner:
             # the simulation workers idle during the update: it may use more cores, then gives them back
             threads, update_threads = torch.get_num_threads(), self.update_threads.choose()
             torch.set_num_threads(update_threads)
-            loss_hi, loss_lo = update(self.alg_hi, self.cfg.algo.hi.ppo), update(self.alg_lo, self.cfg.algo.lo.ppo)
+            loss_hi, loss_lo = (self._update(self.alg_hi, self.cfg.algo.hi),
+                                self._update(self.alg_lo, self.cfg.algo.lo))
             torch.set_num_threads(threads)
             t2 = time.perf_counter()
             self.update_threads.record(update_threads, t2 - t1)
@@ -245,6 +246,17 @@ class HierarchicalRunner:
                      f"TCR {tcr:.3f}  lr {self.alg_lo.learning_rate:.1e}")
             if self.log_dir and self.iteration % self.cfg.algo.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.iteration}.pt")
+
+    def _update(self, alg, layer) -> dict[str, float]:
+        """One layer's PPO update; while ``layer.actor_frozen_iterations`` lasts, the update runs as usual (its
+        critic learns, the adaptive learning rate follows the actor's KL) and the actor's weights and observation
+        normaliser are then put back as they were."""
+        if self.iteration >= layer.actor_frozen_iterations:
+            return update(alg, layer.ppo)
+        kept = {k: v.clone() for k, v in alg.actor.state_dict().items()}
+        loss = update(alg, layer.ppo)
+        alg.actor.load_state_dict(kept)
+        return loss
 
     # ---------------------------------------------------------------- checkpoints
     def save(self, path: str | Path) -> Path:
