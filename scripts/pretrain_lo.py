@@ -92,7 +92,7 @@ def pretrain(run, rounds: int, steps: int, beta: float, epochs: int, batch_size:
                     critic.update_normalization(obs)
                     own = actor(obs, stochastic_output=True)[:, 0].long()
                     flat = teacher.reshape(-1).to(own.device)
-                    use_teacher = torch.rand(flat.shape, generator=generator) < p_teacher
+                    use_teacher = (torch.rand(flat.shape, generator=generator) < p_teacher).to(flat.device)
                     executed = torch.where(use_teacher, flat, own)
                     _, _, dones, extras = henv.step(executed.unsqueeze(-1).float())
                 round_obs.append(obs.clone())

@@ -13,7 +13,7 @@ hi:                       # task-allocation policy pi_hi
         use_clipped_value_loss: true}
   network: {hidden_dims: [256, 128, 64], recurrent: true, rnn_hidden_dim: 128,   # Table II: [256, 128, 64] with LSTM
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
-  actor_frozen_iterations: 0  # updates from iteration 0 after which the actor is put back (its critic learns)
+  actor_frozen_iterations: 0  # the run's first N updates leave the actor as it was (its critic learns)
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,

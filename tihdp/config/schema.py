@@ -319,9 +319,8 @@ class LayerConfig:
 
     ppo: PPOConfig = field(default_factory=PPOConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
-    actor_frozen_iterations: int = _f(0, "updates, counted from iteration 0, after which the actor's weights and "
-                                         "observation normaliser are put back as they were (the critic learns)",
-                                      ge=0)
+    actor_frozen_iterations: int = _f(0, "the run's first N updates (from iteration 0) leave the actor's weights and "
+                                         "observation normaliser as they were; the critic learns", ge=0)
     """For a layer that starts from trained weights (``init=``): its critic learns its values first while the
     actor stays as loaded (docs/method.md)."""
 

@@ -42,7 +42,7 @@ def clone(actor, obs: TensorDict, labels: torch.Tensor, epochs: int, batch_size:
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs and batch_size must be >= 1 (got {epochs}, {batch_size})")
     optimizer = torch.optim.Adam(actor.mlp.parameters(), lr=learning_rate)
-    count, loss_sum, seen = labels.shape[0], 0.0, 0
+    count = labels.shape[0]
     for _ in range(epochs):
         loss_sum, seen = 0.0, 0
         for batch in torch.randperm(count, generator=generator).split(batch_size):
