@@ -17,11 +17,17 @@ controllers, and one markdown row prints each one's mean TCR / FTCR:
 Both layers act deterministically (each one's most likely action), as in tihdp-eval. The oracle reads weights that
 no policy of the paper observes, so its rows bound what better allocation or better control could give; they are
 diagnostics, not methods.
+
+A second table gives what each controller is paid: per robot and episode, the sum of eq 8 (the robot's l*, with the
+checkpoint's ``algo.reward`` scales) and of eq 7 (the team's), each with eq 1's z_dot read both ways
+(``algo.reward.progress_velocity``: ``end_of_step`` and ``step_mean``). It shows whether the rewards the checkpoint
+was trained on pay more to the controller that delivers more.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -30,8 +36,10 @@ import torch
 
 from tihdp.cli.train import find_checkpoint
 from tihdp.config import ScriptedTeamConfig, load_physics, load_task
+from tihdp.config.schema import PROGRESS_VELOCITIES, RewardConfig
 from tihdp.control.scripted import ScriptedTeam
 from tihdp.eval.rollout import run_episodes
+from tihdp.learn.hierarchy import control_scales, step_rewards
 from tihdp.learn.policy import HierarchicalPolicy
 from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
@@ -68,6 +76,13 @@ class Swapped:
         self.policy.reset(env_ids, seeds)
         self.team.reset(env_ids, seeds)
 
+    def targets(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """l* of the last ``act`` and whether it exists. Shape: (B, N) each."""
+        if self.control == "scripted" and self.allocation == "oracle":
+            target = self.team.target
+            return target.clamp(min=0), target >= 0
+        return self.policy.hierarchy.target, self.policy.hierarchy.has_target
+
     def act(self, state: TransportState) -> torch.Tensor:
         h = self.policy.hierarchy
         if self.allocation == "oracle":
@@ -86,6 +101,48 @@ class Swapped:
         return commands
 
 
+class Pay:
+    """A rollout observer that sums eq 8 per robot and eq 7 over each episode, with both readings of eq 1.
+
+    A step's reward needs the state before it, the l* it was taken with and the state after it; ``targets`` gives
+    the controller's l* (``(target, has_target)``, (B, N)) right after it acted."""
+
+    def __init__(self, reward: RewardConfig, physics, targets):
+        readings = {r: dataclasses.replace(reward, progress_velocity=r) for r in PROGRESS_VELOCITIES}
+        self.rewards = {r: (cfg, control_scales(cfg, physics)) for r, cfg in readings.items()}
+        self.targets = targets
+        self.prev, self.ended = None, set()
+        self.sums: dict[int, dict[str, float]] = {}
+        self.episodes: list[dict[str, float]] = []
+
+    def _add(self, after: TransportState, copies: list[int]) -> None:
+        before, target, has_target = self.prev
+        for reading, (cfg, scales) in self.rewards.items():
+            r_hi, lo = step_rewards(cfg, scales, before, after, target, has_target)
+            for c in copies:
+                sums = self.sums[c]
+                sums[f"eq8/{reading}"] += float(lo["total"][c].mean())
+                sums[f"eq8_progress/{reading}"] += float(lo["progress"][c].mean())
+                sums[f"eq7/{reading}"] += float(r_hi[c, 0])
+
+    def episode_start(self, copy: int, episode: int, seed: int, state: TransportState) -> None:
+        self.sums[copy] = {f"{k}/{r}": 0.0 for k in ("eq8", "eq8_progress", "eq7") for r in self.rewards}
+
+    def step(self, state: TransportState, commands: torch.Tensor, info: dict) -> None:
+        if self.prev is not None:  # the previous step, for copies that did not end (ended ones were counted)
+            self._add(state, [c for c in self.sums if c not in self.ended])
+        target, has_target = self.targets()
+        self.prev, self.ended = (state, target.clone(), has_target.clone()), set()
+
+    def episode_end(self, copy: int, state: TransportState, record: dict) -> None:
+        self._add(state, [copy])
+        self.episodes.append(self.sums.pop(copy))
+        self.ended.add(copy)
+
+    def means(self) -> dict[str, float]:
+        return {k: sum(e[k] for e in self.episodes) / len(self.episodes) for k in self.episodes[0]}
+
+
 def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs: int, workers: int,
              episode_length: int | None = None) -> list[dict]:
     """The four controllers' summaries on ``episodes`` seeded episodes of one scenario."""
@@ -100,10 +157,12 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
             for control in CONTROLS:
                 policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)
                 team = ScriptedTeam(ScriptedTeamConfig(), physics)
-                result = run_episodes(env, Swapped(policy, team, allocation, control), episodes, seed)
+                controller = Swapped(policy, team, allocation, control)
+                pay = Pay(RewardConfig(**policy.train_config["algo"]["reward"]), physics, controller.targets)
+                result = run_episodes(env, controller, episodes, seed, observer=pay)
                 rows.append(dict(checkpoint=checkpoint, task=task_name, allocation=allocation, control=control,
                                  episodes=episodes, seed=seed, tcr_mean=result["tcr_mean"],
-                                 ftcr_mean=result["ftcr_mean"], per_episode=result["per_episode"]))
+                                 ftcr_mean=result["ftcr_mean"], pay=pay.means(), per_episode=result["per_episode"]))
     finally:
         env.close()
     return rows
@@ -117,6 +176,18 @@ def markdown(rows: list[dict]) -> str:
         cells = {(r["allocation"], r["control"]): r for r in rows if (r["checkpoint"], r["task"]) == (ck, task)}
         lines.append("| " + " | ".join([ck, task] + [f"{cells[a, c]['tcr_mean']:.3f} / {cells[a, c]['ftcr_mean']:.3f}"
                                                      for a in ALLOCATIONS for c in CONTROLS]) + " |")
+    return "\n".join(lines)
+
+
+def pay_markdown(rows: list[dict]) -> str:
+    readings = list(PROGRESS_VELOCITIES)
+    head = ["checkpoint", "scenario", "allocation / control", "TCR"] + [
+        f"{k} ({r})" for k in ("eq 8", "eq 8 progress", "eq 7") for r in readings]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [f"{r['pay'][f'{k}/{x}']:.2f}" for k in ("eq8", "eq8_progress", "eq7") for x in readings]
+        lines.append("| " + " | ".join([r["checkpoint"], r["task"], f"{r['allocation']} / {r['control']}",
+                                        f"{r['tcr_mean']:.3f}"] + cells) + " |")
     return "\n".join(lines)
 
 
@@ -141,6 +212,9 @@ def main(argv=None) -> int:
                              args.episode_length)
     print("Mean TCR / FTCR, allocation / control:")
     print(markdown(rows))
+    print("\nPaid per robot and episode (sums of the checkpoint's scaled rewards; eq 1 read at the end of each step or"
+          " as its mean over the step):")
+    print(pay_markdown(rows))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(rows))

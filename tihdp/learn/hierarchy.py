@@ -128,6 +128,29 @@ class Hierarchy:
         return commands.reshape(self.num_envs, self.num_robots)
 
 
+def control_scales(reward: RewardConfig, physics, lo_gamma: float = 0.99) -> ControlRewardScales:
+    """Eq 8's scales from ``algo.reward``: the push point's contact distance and the control rate from ``physics``,
+    the shaping term's discount from pi_lo's ``gamma``."""
+    return ControlRewardScales(progress=reward.progress, nearest=reward.nearest, approach=reward.approach,
+                               near_distance=reward.near_distance, delivery=reward.delivery,
+                               medium_weight=reward.medium_weight, push_point=reward.push_point,
+                               push_contact=physics.disc.radius + HALF_LENGTH, push_gamma=lo_gamma,
+                               control_rate=float(physics.control_freq),
+                               progress_velocity=reward.progress_velocity)
+
+
+def step_rewards(reward: RewardConfig, scales: ControlRewardScales, before: TransportState, after: TransportState,
+                 target: torch.Tensor, has_target: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """The rewards of one control step from ``before`` to ``after`` with the step's l* (``target``, ``has_target``,
+    (B, N)): eq 7 (B, N), the same for every robot of an env, and eq 8's scaled terms
+    (:func:`~tihdp.control.reward.robot_control_reward`, each (B, N))."""
+    r_hi = team_reward(after, scale=reward.team_progress, prev_delivered=before.delivered, delivery=reward.delivery,
+                       medium_weight=reward.medium_weight,
+                       prev_state=before if reward.progress_velocity == "step_mean" else None,
+                       dt=1.0 / scales.control_rate)
+    return r_hi, robot_control_reward(after, target, has_target, scales, before.delivered, before)
+
+
 class HierarchicalEnv(Hierarchy):
     """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment."""
 
@@ -135,13 +158,7 @@ class HierarchicalEnv(Hierarchy):
         super().__init__(env.num_envs, env.task, method, device)
         self.env = env
         self.reward_cfg = reward
-        self.lo_scales = ControlRewardScales(progress=reward.progress, nearest=reward.nearest,
-                                             approach=reward.approach, near_distance=reward.near_distance,
-                                             delivery=reward.delivery, medium_weight=reward.medium_weight,
-                                             push_point=reward.push_point,
-                                             push_contact=env.physics.disc.radius + HALF_LENGTH,
-                                             push_gamma=lo_gamma, control_rate=float(env.physics.control_freq),
-                                             progress_velocity=reward.progress_velocity)
+        self.lo_scales = control_scales(reward, env.physics, lo_gamma)
         self.reset()
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
@@ -168,14 +185,8 @@ class HierarchicalEnv(Hierarchy):
         """
         commands = self.commands(lo_actions)
         out = self.env.step(commands)
-        before = self.state.delivered
-        r_hi = team_reward(out.state, scale=self.reward_cfg.team_progress, prev_delivered=before,
-                           delivery=self.reward_cfg.delivery,
-                           medium_weight=self.reward_cfg.medium_weight,
-                           prev_state=self.state if self.reward_cfg.progress_velocity == "step_mean" else None,
-                           dt=1.0 / self.lo_scales.control_rate)  # eq 7, the same for every robot
-        lo_terms = robot_control_reward(out.state, self.target, self.has_target, self.lo_scales, before,
-                                        self.state)  # eqs 8-9
+        r_hi, lo_terms = step_rewards(self.reward_cfg, self.lo_scales, self.state, out.state, self.target,
+                                      self.has_target)  # eq 7, the same for every robot; eqs 8-9
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()
