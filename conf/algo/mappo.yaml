@@ -21,6 +21,7 @@ lo:                       # robot-control policy pi_lo
   network: {hidden_dims: [256, 128, 64], recurrent: false, rnn_hidden_dim: 128,  # Table II: [256, 128, 64]
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # e.g. with init=<checkpoint> init_layers=[lo]: pi_lo's critic learns first
+lo_returns: episode       # pi_lo's returns end at the episode's end (episode) or also where l* changes (target)
 reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1 lets PPO farm the approach bonus)
   team_progress: 10.0     # eq 7, pi_hi
   progress: 10.0          # r_{l*} in eq 8

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import os
 
+import pytest
 import torch
 from learn_helpers import make_runner, small_cfg
 
 from tihdp.config import load_algo, load_physics, load_task
 from tihdp.config.schema import MethodConfig, TrainConfig
+from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv
 from tihdp.learn.runner import HierarchicalRunner, UpdateThreads, next_learning_rate, update_kl
 from tihdp.sim.vec.env import TransportVecEnv
@@ -189,3 +191,52 @@ def test_a_frozen_actor_is_put_back_while_its_critic_learns():
         assert not same(runner.alg_lo.actor, actor)
     finally:
         env.close()
+
+
+def _collected(lo_returns: str):
+    task = load_task("paper_2L1M1H_3R", episode_length=5)  # 8-step rollouts: every env ends one episode in them
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo_returns = lo_returns
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    targets = []
+    select = runner.henv.select
+
+    def recording(actions):
+        select(actions)
+        targets.append(torch.where(runner.henv.has_target, runner.henv.target, -1).reshape(-1).clone())
+
+    runner.henv.select = recording
+    try:
+        with torch.inference_mode():
+            runner._collect(runner.henv.observe_hi())
+        st = runner.alg_lo.storage
+        return {k: getattr(st, k).clone() for k in ("rewards", "dones", "returns", "actions")}, torch.stack(targets)
+    finally:
+        env.close()
+
+
+def test_per_target_returns_end_where_the_target_changes():
+    """``algo.lo_returns=target`` collects the same steps, and ends pi_lo's return (done, bootstrapped reward)
+    exactly where the next step's l* differs from the step's own, except at episode ends, which end it anyway."""
+    plain, targets = _collected("episode")
+    cut, same_targets = _collected("target")
+    assert torch.equal(targets, same_targets) and torch.equal(plain["actions"], cut["actions"])
+    changed = torch.zeros_like(plain["dones"], dtype=torch.bool)
+    changed[:-1, :, 0] = (targets[1:] != targets[:-1]) & (targets[:-1] >= 0)  # the last step's next l*: not seen
+    ended = plain["dones"].bool()
+    expected = changed & ~ended
+    assert expected.sum() >= 3  # an untrained pi_hi changes targets often
+    assert torch.equal(cut["dones"].bool(), ended | expected)
+    assert torch.equal(cut["rewards"] != plain["rewards"], expected)  # the bootstrap: gamma * V(s', old l*) != 0
+    assert torch.equal(cut["rewards"][ended], plain["rewards"][ended])
+    # the return does not run past the change: it is the step's reward with its bootstrap
+    assert torch.allclose(cut["returns"][expected], cut["rewards"][expected])
+    assert not torch.allclose(plain["returns"][expected], plain["rewards"][expected])
+
+
+def test_per_target_returns_need_a_feed_forward_lo():
+    cfg = small_cfg(load_task("tiny"), "tihdp")
+    cfg.algo.lo_returns, cfg.algo.lo.network.recurrent = "target", True
+    with pytest.raises(ConfigError, match=r"algo\.lo_returns: 'target' needs a feed-forward pi_lo"):
+        check_rules(cfg, "")

@@ -23,6 +23,8 @@ def _f(default: Any, doc: str, **rules: Any) -> Any:
 PROGRESS_VELOCITIES = ("end_of_step", "step_mean")
 """How eq (1) reads z_dot at a control step: the objects' velocity at the end of the step (PhysX), or their mean
 velocity over it (exactly eq 1's mean over the step; :func:`tihdp.sim.state.object_progress_over_step`)."""
+LO_RETURNS = ("episode", "target")
+"""Where pi_lo's returns end (``algo.lo_returns``): at the episode's end only, or also where l* changes."""
 
 WEIGHT_CLASSES = ("light", "medium", "heavy")
 """Object weight classes, in the order objects are numbered: all light ones first, then medium, then heavy."""
@@ -367,6 +369,17 @@ class AlgoConfig:
     hi: LayerConfig = field(default_factory=_hi_layer)
     lo: LayerConfig = field(default_factory=LayerConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    lo_returns: str = _f("episode", "where pi_lo's returns end: episode (at the episode's end, through changes of "
+                                    "l*) or target (also where pi_hi changes the robot's l*, bootstrapped with "
+                                    "the value of the state reached for the old l*)", choices=LO_RETURNS)
+    """``target`` makes each pursuit of one l* an episode of pi_lo's own, as eq 8 pays for l* alone
+    (docs/method.md); ``episode`` (the default) is plain MAPPO, one return per robot and episode."""
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.lo_returns == "target" and self.lo.network.recurrent:
+            return [("lo_returns", "'target' needs a feed-forward pi_lo (algo.lo.network.recurrent=false): its "
+                                   "returns are cut between steps of one rollout")]
+        return []
 
 
 @dataclass

@@ -167,10 +167,17 @@ class HierarchicalRunner:
     def _collect(self, obs_hi):
         h, n = self.henv, self.henv.num_robots
         logs: dict[str, list] = {}
+        per_target = self.cfg.algo.lo_returns == "target"
+        previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
         for _ in range(self.cfg.algo.num_steps_per_env):
             h.select(self.alg_hi.act(obs_hi))
+            if previous is not None:
+                logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self.alg_lo.act(h.observe_lo())
+            target, has_target = h.target.clone(), h.has_target.clone()
             r_hi, r_lo, dones, extras = h.step(a_lo)
+            if per_target:
+                previous = (target, has_target, dones)
             obs_hi = h.observe_hi()
             self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
             self.alg_lo.process_env_step(obs_hi, r_lo, dones, extras)  # obs is used by rsl-rl's RND only
@@ -188,6 +195,23 @@ class HierarchicalRunner:
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
+
+    def _end_lo_returns(self, target: torch.Tensor, has_target: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
+        """``algo.lo_returns=target``: where pi_hi has just changed a robot's l* (or left it none), the last stored
+        pi_lo transition becomes the end of that robot's return, bootstrapped like rsl-rl's time-outs but with the
+        value of the state reached for the old l*. ``target``, ``has_target``: that step's l* (B, N); ``dones``:
+        its episode ends (B * N,). Returns the fraction of robots whose l* changed, (1,)."""
+        h, st = self.henv, self.alg_lo.storage
+        changed = h._flat(has_target & (~h.has_target | (h.target != target))) & ~dones.bool().to(self.device)
+        if changed.any():
+            now = h.target, h.has_target
+            h.target, h.has_target = target, has_target
+            value = self.alg_lo.critic(h.observe_lo()).detach()  # V(s_t+1) for the old l*
+            h.target, h.has_target = now
+            i, cut = st.step - 1, changed.unsqueeze(1)
+            st.rewards[i] += self.alg_lo.gamma * value * cut
+            st.dones[i] = st.dones[i] | cut.to(st.dones.dtype)
+        return changed.float().mean().reshape(1)
 
     def learn(self, num_iterations: int, progress=print) -> None:
         """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``.
