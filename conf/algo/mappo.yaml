@@ -14,6 +14,7 @@ hi:                       # task-allocation policy pi_hi
   network: {hidden_dims: [256, 128, 64], recurrent: true, rnn_hidden_dim: 128,   # Table II: [256, 128, 64] with LSTM
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # the run's first N updates leave the actor as it was (its critic learns)
+  actor_normalizer: learn     # the actor's observation normaliser: learn | keep (the statistics loaded by init= or resume=)
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
@@ -21,6 +22,7 @@ lo:                       # robot-control policy pi_lo
   network: {hidden_dims: [256, 128, 64], recurrent: false, rnn_hidden_dim: 128,  # Table II: [256, 128, 64]
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # e.g. with init=<checkpoint> init_layers=[lo]: pi_lo's critic learns first
+  actor_normalizer: learn     # keep: a loaded pi_lo's inputs stay scaled as it learned them
 lo_returns: episode       # pi_lo's returns end at the episode's end (episode) or also where l* changes (target)
 reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1 lets PPO farm the approach bonus)
   team_progress: 10.0     # eq 7, pi_hi

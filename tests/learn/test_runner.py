@@ -240,3 +240,34 @@ def test_per_target_returns_need_a_feed_forward_lo():
     cfg.algo.lo_returns, cfg.algo.lo.network.recurrent = "target", True
     with pytest.raises(ConfigError, match=r"algo\.lo_returns: 'target' needs a feed-forward pi_lo"):
         check_rules(cfg, "")
+
+
+def test_a_kept_normaliser_stays_while_the_actor_learns():
+    task = load_task("tiny", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    try:
+        runner.learn(1, progress=lambda line: None)  # statistics to keep, as init= or resume= would load
+        cfg.algo.lo.actor_normalizer = "keep"
+        norm = lambda: {k: v.clone() for k, v in runner.alg_lo.actor.state_dict().items() if "normalizer" in k}  # noqa: E731
+        weights = lambda: [p.clone() for p in runner.alg_lo.actor.parameters()]  # noqa: E731
+        kept, before, hi = norm(), weights(), runner.alg_hi.actor.obs_normalizer.count.clone()
+        runner.learn(2, progress=lambda line: None)
+        assert all(torch.equal(v, kept[k]) for k, v in norm().items())
+        assert not all(torch.equal(a, b) for a, b in zip(weights(), before))
+        assert runner.alg_hi.actor.obs_normalizer.count > hi  # pi_hi's ("learn") goes on
+    finally:
+        env.close()
+
+
+def test_keeping_a_normaliser_needs_statistics():
+    task = load_task("tiny", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo.actor_normalizer = "keep"
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    try:
+        with pytest.raises(ConfigError, match=r"algo\.lo\.actor_normalizer: 'keep' keeps the statistics"):
+            runner.keep_normalizers()
+    finally:
+        env.close()

@@ -189,6 +189,7 @@ def _main(cfg: DictConfig) -> None:
             print(f"resumed from {checkpoint} at iteration {runner.iteration}")
         if init is not None:  # a weight that does not fit is refused before anything is written
             print(init_run(runner, init))
+        runner.keep_normalizers()  # actor_normalizer=keep needs loaded statistics: refused before writing
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
         write_json(run_dir / "git.json", _git_state())
         runner.writer = writer = McapLogWriter(log_dir=str(run_dir))

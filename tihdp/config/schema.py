@@ -325,6 +325,16 @@ class LayerConfig:
                                          "observation normaliser as they were; the critic learns", ge=0)
     """For a layer that starts from trained weights (``init=``): its critic learns its values first while the
     actor stays as loaded (docs/method.md)."""
+    actor_normalizer: str = _f("learn", "the actor's observation normaliser: learn (its running mean and variance "
+                                        "follow the rollouts, rsl-rl's behaviour) or keep (the statistics it has "
+                                        "when the run starts, from init= or resume=)", choices=("learn", "keep"))
+    """``keep`` for a loaded actor whose inputs would otherwise be rescaled under it as the rollouts' distribution
+    moves the running statistics (docs/method.md)."""
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.actor_normalizer == "keep" and not self.network.obs_normalization:
+            return [("actor_normalizer", "'keep' needs network.obs_normalization=true")]
+        return []
 
 
 def _hi_layer() -> LayerConfig:

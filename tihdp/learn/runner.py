@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from tihdp.config.schema import TrainConfig
+from tihdp.config.validate import ConfigError
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
 from tihdp.learn.models import build_ppo
 
@@ -132,6 +133,18 @@ def update(alg, ppo) -> dict[str, float]:
     return loss
 
 
+def keep_normalizer(alg, layer: str, keep: bool) -> None:
+    """``algo.<layer>.actor_normalizer``: with ``keep``, the actor's observation normaliser stops learning at the
+    statistics it has now (rsl-rl's ``EmpiricalNormalization.until``); without, it learns as rsl-rl's does."""
+    if not keep:
+        return
+    normalizer = alg.actor.obs_normalizer
+    if int(normalizer.count) == 0:
+        raise ConfigError(f"algo.{layer}.actor_normalizer", "'keep' keeps the statistics that init= or resume= "
+                                                           "loaded, and this run's actor has none")
+    normalizer.until = int(normalizer.count)
+
+
 class HierarchicalRunner:
     """Trains both TIHDP layers with MAPPO on a :class:`HierarchicalEnv`.
 
@@ -213,6 +226,12 @@ class HierarchicalRunner:
             st.dones[i] = st.dones[i] | cut.to(st.dones.dtype)
         return changed.float().mean().reshape(1)
 
+    def keep_normalizers(self) -> None:
+        """Stop the actors' normalisers whose layer has ``actor_normalizer: keep`` at their current statistics (call
+        after ``init_from`` / ``load``; ``learn`` does it too)."""
+        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
+            keep_normalizer(alg, name, getattr(self.cfg.algo, name).actor_normalizer == "keep")
+
     def learn(self, num_iterations: int, progress=print) -> None:
         """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``.
 
@@ -222,6 +241,7 @@ class HierarchicalRunner:
         torch starts its worker threads.
         """
         torch.set_flush_denormal(True)
+        self.keep_normalizers()
         obs_hi = self.henv.observe_hi()
         self.alg_hi.train_mode()
         self.alg_lo.train_mode()
