@@ -255,7 +255,7 @@ def test_a_kept_normaliser_stays_while_the_actor_learns():
         kept, before, hi = norm(), weights(), runner.alg_hi.actor.obs_normalizer.count.clone()
         runner.learn(2, progress=lambda line: None)
         assert all(torch.equal(v, kept[k]) for k, v in norm().items())
-        assert not all(torch.equal(a, b) for a, b in zip(weights(), before))
+        assert not all(torch.equal(a, b) for a, b in zip(weights(), before, strict=True))
         assert runner.alg_hi.actor.obs_normalizer.count > hi  # pi_hi's ("learn") goes on
     finally:
         env.close()
