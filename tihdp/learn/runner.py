@@ -133,11 +133,9 @@ def update(alg, ppo) -> dict[str, float]:
     return loss
 
 
-def keep_normalizer(alg, layer: str, keep: bool) -> None:
-    """``algo.<layer>.actor_normalizer``: with ``keep``, the actor's observation normaliser stops learning at the
-    statistics it has now (rsl-rl's ``EmpiricalNormalization.until``); without, it learns as rsl-rl's does."""
-    if not keep:
-        return
+def keep_normalizer(alg, layer: str) -> None:
+    """``algo.<layer>.actor_normalizer=keep``: the actor's observation normaliser stops learning at the statistics
+    it has now (rsl-rl's ``EmpiricalNormalization.until``)."""
     normalizer = alg.actor.obs_normalizer
     if int(normalizer.count) == 0:
         raise ConfigError(f"algo.{layer}.actor_normalizer", "'keep' keeps the statistics that init= or resume= "
@@ -187,10 +185,10 @@ class HierarchicalRunner:
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self.alg_lo.act(h.observe_lo())
-            target, has_target = h.target.clone(), h.has_target.clone()
+            acted_for = (h.target.clone(), h.has_target.clone()) if per_target else None
             r_hi, r_lo, dones, extras = h.step(a_lo)
             if per_target:
-                previous = (target, has_target, dones)
+                previous = (*acted_for, dones)
             obs_hi = h.observe_hi()
             self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
             self.alg_lo.process_env_step(obs_hi, r_lo, dones, extras)  # obs is used by rsl-rl's RND only
@@ -230,7 +228,8 @@ class HierarchicalRunner:
         """Stop the actors' normalisers whose layer has ``actor_normalizer: keep`` at their current statistics (call
         after ``init_from`` / ``load``; ``learn`` does it too)."""
         for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
-            keep_normalizer(alg, name, getattr(self.cfg.algo, name).actor_normalizer == "keep")
+            if getattr(self.cfg.algo, name).actor_normalizer == "keep":
+                keep_normalizer(alg, name)
 
     def learn(self, num_iterations: int, progress=print) -> None:
         """Run ``num_iterations`` PPO updates of both layers; checkpoint every ``algo.save_interval``.
