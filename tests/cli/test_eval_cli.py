@@ -91,3 +91,25 @@ def test_bad_input_with_the_run_dir_at_the_cwd_keeps_the_cwd(tmp_path):
     r = run(["task=tiny", "episodes=0", "hydra.run.dir=."], work)
     assert r.returncode == 2 and "error: episodes:" in r.stderr
     assert work.is_dir() and list(work.iterdir()) == []
+
+
+def test_a_policy_trained_under_the_teams_targets_gets_a_note(tmp_path):
+    """A checkpoint trained with ``algo.targets=oracle`` evaluates, with a one-line note that its pi_hi never
+    learned; any other checkpoint gets none."""
+    import torch
+
+    from tihdp import pretrained
+
+    state = torch.load(pretrained.resolve("pretrained/tihdp/seed0", "checkpoint"), map_location="cpu",
+                       weights_only=False)
+    plain, oracle = tmp_path / "plain.pt", tmp_path / "oracle.pt"
+    torch.save(state, plain)
+    state["config"]["algo"]["targets"] = "oracle"
+    torch.save(state, oracle)
+    args = ["task=paper_2L1M1H_3R", "task.episode_length=5", "episodes=1", "num_workers=1"]
+    r = run([f"checkpoint={oracle}", *args], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "was trained with algo.targets=oracle, so its pi_hi never learned" in r.stderr
+    r = run([f"checkpoint={plain}", *args], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "algo.targets" not in r.stderr

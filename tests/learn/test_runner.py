@@ -271,3 +271,58 @@ def test_keeping_a_normaliser_needs_statistics():
             runner.keep_normalizers()
     finally:
         env.close()
+
+
+def test_oracle_targets_are_the_teams_and_only_pi_lo_learns():
+    """``algo.targets=oracle``: l* is the scripted team's assignment (two robots on the medium disc, none on the
+    heavy one, kept until a disc is delivered), pi_hi neither acts nor changes, and pi_lo learns."""
+    task = load_task("paper_2L1M1H_3R", episode_length=12)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.targets = "oracle"
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    h, steps = runner.henv, []
+    select = h.select
+
+    def recording(actions):
+        assert actions is None  # pi_hi is not asked
+        select(actions)
+        steps.append((h.state.object_class.clone(), h.state.delivered.clone(), h.target.clone(),
+                      h.has_target.clone()))
+
+    h.select = recording
+    snapshot = lambda model: {k: v.clone() for k, v in model.state_dict().items()}  # noqa: E731
+    hi, lo = snapshot(runner.alg_hi.actor), snapshot(runner.alg_lo.actor)
+    try:
+        runner.learn(2, progress=lambda line: None)
+    finally:
+        env.close()
+    assert len(steps) == 2 * cfg.algo.num_steps_per_env
+    for step, (cls, delivered, target, has) in enumerate(steps):
+        picked = torch.gather(cls, 1, target)
+        assert has.all() and (picked < 2).all()  # 3 robots, 4 slots (1 + 1 + 2): nobody idle, nobody on heavy
+        if not delivered.any():
+            assert ((picked == 1).sum(-1) == 2).all()  # the medium disc first, two abreast
+        if step and torch.equal(delivered, steps[step - 1][1]) and step % task.episode_length:
+            assert torch.equal(target, steps[step - 1][2])  # kept while the undelivered set is the same
+    assert all(torch.equal(v, hi[k]) for k, v in runner.alg_hi.actor.state_dict().items())
+    assert runner.alg_hi.storage.step == 0
+    assert not all(torch.equal(v, lo[k]) for k, v in runner.alg_lo.actor.state_dict().items())
+
+
+def test_oracle_targets_need_an_oracle_env_and_no_actions():
+    task = load_task("tiny", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    env = TransportVecEnv(task, cfg.physics, num_envs=2, num_workers=0, seed=1)
+    try:
+        cfg.algo.targets = "oracle"
+        with pytest.raises(ValueError, match=r"algo\.targets='oracle' but the env takes its targets from 'policy'"):
+            HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
+        henv = HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle")
+        henv.observe_hi()
+        with pytest.raises(ValueError, match="the oracle's targets take no pi_hi actions"):
+            henv.select(torch.zeros(henv.num_agents, 3))
+        with pytest.raises(ValueError, match=r"targets must be one of \('policy', 'oracle'\)"):
+            HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="team")
+    finally:
+        env.close()

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -84,6 +85,9 @@ def _main(cfg: DictConfig) -> dict:
                                                     checkpoint=str(run.checkpoint)))
             print(f"task={run.task.name} checkpoint={run.checkpoint}: unsupported ({err})")
             return {"status": "unsupported"}
+        if controller.train_config["algo"].get("targets", "policy") == "oracle":
+            print(f"note: {path} was trained with algo.targets=oracle, so its pi_hi never learned; "
+                  f"scripts/swap_layers.py evaluates its pi_lo with the scripted team's targets", file=sys.stderr)
         policy_name = f"{controller.hierarchy.method.name}:{path}"
         identity.update(method=controller.hierarchy.method.name, checkpoint=str(run.checkpoint),
                         train_seed=controller.train_config.get("seed"))

@@ -181,7 +181,8 @@ def _main(cfg: DictConfig) -> None:
                           seed=run.seed * 1_000_003 + start * 7919)
     writer = None
     try:
-        henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device, lo_gamma=algo.lo.ppo.gamma)
+        henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device, lo_gamma=algo.lo.ppo.gamma,
+                               targets=algo.targets)
         runner = HierarchicalRunner(henv, run, log_dir=str(run_dir))
         if saved is not None:
             runner.load(saved)

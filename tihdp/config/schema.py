@@ -25,6 +25,8 @@ PROGRESS_VELOCITIES = ("end_of_step", "step_mean")
 velocity over it (exactly eq 1's mean over the step; :func:`tihdp.sim.state.object_progress_over_step`)."""
 LO_RETURNS = ("episode", "target")
 """Where pi_lo's returns end (``algo.lo_returns``): at the episode's end only, or also where l* changes."""
+TARGETS = ("policy", "oracle")
+"""Where training takes l* from (``algo.targets``): pi_hi through the method's selector, or the scripted team."""
 
 WEIGHT_CLASSES = ("light", "medium", "heavy")
 """Object weight classes, in the order objects are numbered: all light ones first, then medium, then heavy."""
@@ -384,6 +386,11 @@ class AlgoConfig:
                                     "the value of the state reached for the old l*)", choices=LO_RETURNS)
     """``target`` makes each pursuit of one l* an episode of pi_lo's own, as eq 8 pays for l* alone
     (docs/method.md); ``episode`` (the default) is plain MAPPO, one return per robot and episode."""
+    targets: str = _f("policy", "where l* comes from in training: policy (pi_hi through the method's selector, the "
+                                "paper) or oracle (the scripted team's assignment, which reads the weights; pi_hi "
+                                "neither acts nor learns)", choices=TARGETS)
+    """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md): a first stage or a
+    probe of what PPO makes of eq 8 when the allocation is solved, not a method of the paper."""
 
     def check(self) -> list[tuple[str, str]]:
         if self.lo_returns == "target" and self.lo.network.recurrent:

@@ -27,11 +27,11 @@ from tihdp.allocation import (
     task_allocation_obs,
     team_reward,
 )
-from tihdp.config.schema import MethodConfig, RewardConfig
+from tihdp.config.schema import TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
-from tihdp.control.scripted import HALF_LENGTH
+from tihdp.control.scripted import HALF_LENGTH, ScriptedTeam
 from tihdp.learn.adapter import episode_log, global_state
 from tihdp.sim.state import TransportState
 
@@ -109,10 +109,13 @@ class Hierarchy:
         return TensorDict({"hi_actor": self._flat(o_hi), "hi_critic": self._flat(critic)},
                           batch_size=[self.num_agents], device=self.device)
 
-    def select(self, state: TransportState, hi_actions: torch.Tensor) -> None:
-        """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP)."""
-        a = hi_actions.detach().to("cpu").reshape(self.num_envs, self.num_robots, -1)
-        a = a.round().long() if self.method.allocation == "priority" else a[..., 0].round().long()
+    def select(self, state: TransportState, hi_actions: torch.Tensor | None) -> None:
+        """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP); None with
+        a :class:`TeamSelector`, which needs no actions."""
+        a = None
+        if hi_actions is not None:
+            a = hi_actions.detach().to("cpu").reshape(self.num_envs, self.num_robots, -1)
+            a = a.round().long() if self.method.allocation == "priority" else a[..., 0].round().long()
         self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, a)
 
     def observe_lo(self, state: TransportState) -> TensorDict:
@@ -151,11 +154,46 @@ def step_rewards(reward: RewardConfig, scales: ControlRewardScales, before: Tran
     return r_hi, robot_control_reward(after, target, has_target, scales, before.delivered, before)
 
 
-class HierarchicalEnv(Hierarchy):
-    """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment."""
+class TeamSelector:
+    """``algo.targets=oracle``: l* is the scripted team's assignment (:class:`~tihdp.control.scripted.ScriptedTeam`:
+    one robot per light disc, two per medium disc, none on heavy ones), which reads the weight classes. A
+    privileged teacher for training pi_lo, with the selectors' interface; pi_hi's actions are not used."""
 
-    def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu", lo_gamma: float = 0.99):
+    def __init__(self, team: ScriptedTeam):
+        self.team = team
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> None:
+        """Reassign the given envs (all if None) at their next step."""
+        self.team.reset(env_ids)
+
+    def select(self, state, ids, mask, actions) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+        """The team's targets, redone where the set of undelivered transportable discs changed.
+
+        Returns:
+            target: l*, 0 where there is none. has_target: False for a robot the team leaves without a disc.
+            Shapes: (B, N). And an empty info dict.
+        """
+        if actions is not None:
+            raise ValueError("the oracle's targets take no pi_hi actions (pass None)")
+        self.team.assign(state)
+        target = self.team.target
+        return target.clamp(min=0), target >= 0, {}
+
+
+class HierarchicalEnv(Hierarchy):
+    """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment.
+
+    ``targets="oracle"`` (``algo.targets``) replaces the method's selector with a :class:`TeamSelector`.
+    """
+
+    def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu", lo_gamma: float = 0.99,
+                 targets: str = "policy"):
+        if targets not in TARGETS:
+            raise ValueError(f"targets must be one of {TARGETS} (got {targets!r})")
+        self.targets = targets
         super().__init__(env.num_envs, env.task, method, device)
+        if targets == "oracle":
+            self.selector = TeamSelector(ScriptedTeam(ScriptedTeamConfig(), env.physics))
         self.env = env
         self.reward_cfg = reward
         self.lo_scales = control_scales(reward, env.physics, lo_gamma)
@@ -170,7 +208,7 @@ class HierarchicalEnv(Hierarchy):
     def observe_hi(self) -> TensorDict:  # type: ignore[override]
         return super().observe_hi(self.state)
 
-    def select(self, hi_actions: torch.Tensor) -> None:  # type: ignore[override]
+    def select(self, hi_actions: torch.Tensor | None) -> None:  # type: ignore[override]
         super().select(self.state, hi_actions)
 
     def observe_lo(self) -> TensorDict:  # type: ignore[override]

@@ -165,6 +165,11 @@ class HierarchicalRunner:
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
         self.alg_lo = build_ppo(henv.observe_lo(), "lo", henv.num_agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
+        if getattr(henv, "targets", "policy") != algo.targets:
+            raise ValueError(f"algo.targets={algo.targets!r} but the env takes its targets from "
+                             f"{getattr(henv, 'targets', 'policy')!r}: build it with HierarchicalEnv(..., "
+                             f"targets=cfg.algo.targets)")
+        self.oracle = algo.targets == "oracle"  # the scripted team's targets: pi_hi neither acts nor learns
         self.writer = writer
         self.iteration = 0
         self.env_steps = 0
@@ -181,7 +186,7 @@ class HierarchicalRunner:
         per_target = self.cfg.algo.lo_returns == "target"
         previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
         for _ in range(self.cfg.algo.num_steps_per_env):
-            h.select(self.alg_hi.act(obs_hi))
+            h.select(None if self.oracle else self.alg_hi.act(obs_hi))
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self.alg_lo.act(h.observe_lo())
@@ -190,7 +195,8 @@ class HierarchicalRunner:
             if per_target:
                 previous = (*acted_for, dones)
             obs_hi = h.observe_hi()
-            self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
+            if not self.oracle:
+                self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
             self.alg_lo.process_env_step(obs_hi, r_lo, dones, extras)  # obs is used by rsl-rl's RND only
             env_done = dones.reshape(-1, n)[:, 0].cpu()
             self._episode_return += r_hi.reshape(-1, n)[:, 0].cpu()
@@ -202,7 +208,8 @@ class HierarchicalRunner:
                 self.tcr.extend(extras["log"]["Episode/tcr"].tolist())
             if "Episode/tcr_scenario" in extras["log"]:
                 self.tcr_scenario.extend(extras["log"]["Episode/tcr_scenario"].tolist())
-        self.alg_hi.compute_returns(obs_hi)
+        if not self.oracle:
+            self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
@@ -263,8 +270,8 @@ class HierarchicalRunner:
             # the simulation workers idle during the update: it may use more cores, then gives them back
             threads, update_threads = torch.get_num_threads(), self.update_threads.choose()
             torch.set_num_threads(update_threads)
-            loss_hi, loss_lo = (self._update(self.alg_hi, self.cfg.algo.hi),
-                                self._update(self.alg_lo, self.cfg.algo.lo))
+            loss_hi = {} if self.oracle else self._update(self.alg_hi, self.cfg.algo.hi)
+            loss_lo = self._update(self.alg_lo, self.cfg.algo.lo)
             torch.set_num_threads(threads)
             t2 = time.perf_counter()
             self.update_threads.record(update_threads, t2 - t1)
