@@ -2,6 +2,7 @@
 
     python scripts/swap_layers.py pretrained/tihdp/seed0 --task paper_2L1M1H_3R --episodes 128
     python scripts/swap_layers.py pretrained/tihdp/seed0 pretrained/tihdp/seed1 --json runs/swap/result.json
+    python scripts/swap_layers.py runs/oracle_lo --controllers oracle/learned   # pi_lo trained with algo.targets=oracle
 
 For each checkpoint and scenario, the same seeded episodes (seed + e for episode e, as tihdp-eval) run under four
 controllers, and one markdown row prints each one's mean TCR / FTCR:
@@ -45,6 +46,7 @@ from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
 
 ALLOCATIONS, CONTROLS = ("learned", "oracle"), ("learned", "scripted")
+PAIRS = [(a, c) for a in ALLOCATIONS for c in CONTROLS]
 
 
 def shared_offsets(target: torch.Tensor, spacing: float) -> torch.Tensor:
@@ -144,8 +146,9 @@ class Pay:
 
 
 def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs: int, workers: int,
-             episode_length: int | None = None) -> list[dict]:
-    """The four controllers' summaries on ``episodes`` seeded episodes of one scenario."""
+             episode_length: int | None = None, controllers: list[tuple[str, str]] | None = None) -> list[dict]:
+    """The controllers' summaries (all four unless ``controllers`` names (allocation, control) pairs) on
+    ``episodes`` seeded episodes of one scenario."""
     overrides = {} if episode_length is None else dict(episode_length=episode_length)
     task, physics = load_task(task_name, **overrides), load_physics()
     path = find_checkpoint(checkpoint, "checkpoint")
@@ -153,16 +156,15 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
     env = TransportVecEnv(task, physics, num_envs=min(num_envs, episodes), num_workers=workers, autoreset=False,
                           isolate=True)
     try:
-        for allocation in ALLOCATIONS:
-            for control in CONTROLS:
-                policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)
-                team = ScriptedTeam(ScriptedTeamConfig(), physics)
-                controller = Swapped(policy, team, allocation, control)
-                pay = Pay(RewardConfig(**policy.train_config["algo"]["reward"]), physics, controller.targets)
-                result = run_episodes(env, controller, episodes, seed, observer=pay)
-                rows.append(dict(checkpoint=checkpoint, task=task_name, allocation=allocation, control=control,
-                                 episodes=episodes, seed=seed, tcr_mean=result["tcr_mean"],
-                                 ftcr_mean=result["ftcr_mean"], pay=pay.means(), per_episode=result["per_episode"]))
+        for allocation, control in controllers or PAIRS:
+            policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)
+            team = ScriptedTeam(ScriptedTeamConfig(), physics)
+            controller = Swapped(policy, team, allocation, control)
+            pay = Pay(RewardConfig(**policy.train_config["algo"]["reward"]), physics, controller.targets)
+            result = run_episodes(env, controller, episodes, seed, observer=pay)
+            rows.append(dict(checkpoint=checkpoint, task=task_name, allocation=allocation, control=control,
+                             episodes=episodes, seed=seed, tcr_mean=result["tcr_mean"],
+                             ftcr_mean=result["ftcr_mean"], pay=pay.means(), per_episode=result["per_episode"]))
     finally:
         env.close()
     return rows
@@ -175,7 +177,7 @@ def markdown(rows: list[dict]) -> str:
     for ck, task in keys:
         cells = {(r["allocation"], r["control"]): r for r in rows if (r["checkpoint"], r["task"]) == (ck, task)}
         lines.append("| " + " | ".join([ck, task] + [f"{cells[a, c]['tcr_mean']:.3f} / {cells[a, c]['ftcr_mean']:.3f}"
-                                                     for a in ALLOCATIONS for c in CONTROLS]) + " |")
+                                                     if (a, c) in cells else "—" for a, c in PAIRS]) + " |")
     return "\n".join(lines)
 
 
@@ -201,15 +203,22 @@ def main(argv=None) -> int:
     parser.add_argument("--num-envs", type=int, default=16)
     parser.add_argument("--num-workers", type=int, default=1)
     parser.add_argument("--json", type=Path, help="also write every row with its episodes here")
+    parser.add_argument("--controllers", nargs="+", metavar="ALLOCATION/CONTROL",
+                        help="only these controllers (default all four), e.g. oracle/learned")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes: must be >= 1 (got {args.episodes})")
+    names = [f"{a}/{c}" for a, c in PAIRS]
+    for name in args.controllers or []:
+        if name not in names:
+            parser.error(f"--controllers: {name!r} is not one of {', '.join(names)}")
+    controllers = [tuple(name.split("/")) for name in args.controllers] if args.controllers else None
     torch.set_num_threads(1)
     rows = []
     for checkpoint in args.checkpoints:
         for task in args.task or ["paper_2L1M1H_3R"]:
             rows += evaluate(checkpoint, task, args.episodes, args.seed, args.num_envs, args.num_workers,
-                             args.episode_length)
+                             args.episode_length, controllers)
     print("Mean TCR / FTCR, allocation / control:")
     print(markdown(rows))
     print("\nPaid per robot and episode (sums of the checkpoint's scaled rewards; eq 1 read at the end of each step or"

@@ -90,3 +90,19 @@ def test_pay_sums_each_episode_once_and_eq7_by_step_mean_is_the_distance_gained(
 
 def distance(state) -> torch.Tensor:
     return torch.linalg.vector_norm(state.object_pos - state.goal_pos, dim=-1)
+
+
+def test_controllers_can_be_chosen(load_script, tmp_path, capsys):
+    mod = load_script("swap_layers")
+    out = tmp_path / "rows.json"
+    assert mod.main(["pretrained/tihdp/seed0", "--episodes", "1", "--episode-length", "20", "--num-envs", "1",
+                     "--num-workers", "0", "--controllers", "oracle/learned", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["allocation"], r["control"]) for r in rows] == [("oracle", "learned")]
+    table = capsys.readouterr().out.splitlines()
+    row = next(line for line in table if line.startswith("| pretrained/tihdp/seed0 | paper_2L1M1H_3R |"))
+    assert row.count("—") == 3  # the three controllers not run
+    with pytest.raises(SystemExit) as exit_info:
+        mod.main(["pretrained/tihdp/seed0", "--controllers", "oracle/team"])
+    assert exit_info.value.code == 2
+    assert "--controllers: 'oracle/team' is not one of learned/learned, learned/scripted" in capsys.readouterr().err
