@@ -40,7 +40,7 @@ from tihdp.config import ScriptedTeamConfig, load_physics, load_task
 from tihdp.config.schema import PROGRESS_VELOCITIES, RewardConfig
 from tihdp.control.scripted import ScriptedTeam
 from tihdp.eval.rollout import run_episodes
-from tihdp.learn.hierarchy import control_scales, step_rewards
+from tihdp.learn.hierarchy import control_scales, step_rewards, team_targets
 from tihdp.learn.policy import HierarchicalPolicy
 from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
@@ -81,8 +81,7 @@ class Swapped:
     def targets(self) -> tuple[torch.Tensor, torch.Tensor]:
         """l* of the last ``act`` and whether it exists. Shape: (B, N) each."""
         if self.control == "scripted" and self.allocation == "oracle":
-            target = self.team.target
-            return target.clamp(min=0), target >= 0
+            return team_targets(self.team)
         return self.policy.hierarchy.target, self.policy.hierarchy.has_target
 
     def act(self, state: TransportState) -> torch.Tensor:
@@ -91,7 +90,7 @@ class Swapped:
             if self.control == "scripted":
                 return self.team.act(state)
             self.team.assign(state)
-            h.target, h.has_target = self.team.target.clamp(min=0), self.team.target >= 0
+            h.target, h.has_target = team_targets(self.team)
             return self.policy.control(state)
         self.policy.allocate(state)
         if self.control == "learned":

@@ -176,8 +176,13 @@ class TeamSelector:
         if actions is not None:
             raise ValueError("the oracle's targets take no pi_hi actions (pass None)")
         self.team.assign(state)
-        target = self.team.target
-        return target.clamp(min=0), target >= 0, {}
+        return (*team_targets(self.team), {})
+
+
+def team_targets(team: ScriptedTeam) -> tuple[torch.Tensor, torch.Tensor]:
+    """The team's current assignment as (l*, has_target), l* 0 where the team leaves a robot without a disc.
+    Shapes: (B, N)."""
+    return team.target.clamp(min=0), team.target >= 0
 
 
 class HierarchicalEnv(Hierarchy):
