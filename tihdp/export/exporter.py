@@ -127,6 +127,9 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path) -> dict:
     if method.partner_target:
         raise ConfigError("checkpoint", "was trained with method.partner_target=true, which tihdp-deploy does not "
                           "run (robots do not share their targets l*); export one trained without it")
+    if cfg["algo"].get("targets", "policy") == "oracle":
+        raise ConfigError("checkpoint", "was trained with algo.targets=oracle, so its pi_hi never learned; train "
+                          "pi_hi on it first (tihdp-train init=<checkpoint> init_layers=[lo]) and export that run")
     policy = HierarchicalPolicy.from_checkpoint(checkpoint, task, num_envs=1)
     hi, lo = step_module(policy.actor_hi), step_module(policy.actor_lo)
     k, j, n, m = task.num_nearest_objects, task.num_nearest_robots, task.num_robots, task.num_objects
