@@ -92,3 +92,30 @@ def test_find_checkpoint_takes_the_newest_model_of_a_run_or_a_shipped_policy_s_f
     (tmp_path / "empty").mkdir()
     with pytest.raises(ConfigError, match=r"^resume: no model_<iteration>.pt or model.pt in .*empty$"):
         find_checkpoint(str(tmp_path / "empty"))
+
+
+def test_resume_refuses_other_targets(tmp_path):
+    """A run trained under the scripted team's targets continues only under them; a second stage is ``init=``."""
+    import dataclasses
+    from pathlib import Path
+
+    import pytest
+
+    from tihdp.cli.train import check_resumable
+    from tihdp.config import load_task
+    from tihdp.config.schema import TrainConfig
+    from tihdp.config.validate import ConfigError
+
+    run = TrainConfig(task=load_task("tiny"))
+    saved = dataclasses.asdict(run)
+    saved["algo"]["targets"] = "oracle"
+    with pytest.raises(ConfigError, match=r"^resume: run/model_1\.pt was trained with method=tihdp task=tiny "
+                                          r"algo\.targets=oracle; add method=tihdp task=tiny algo\.targets=oracle "
+                                          r"to continue it \(this command composes method=tihdp task=tiny "
+                                          r"algo\.targets=policy\)$"):
+        check_resumable(saved, run, Path("run/model_1.pt"))
+    run.algo.targets = "oracle"
+    check_resumable(saved, run, Path("run/model_1.pt"))  # the same source: resumable
+    del saved["algo"]["targets"]  # a checkpoint from before algo.targets: l* from pi_hi
+    with pytest.raises(ConfigError, match=r"algo\.targets=policy; add"):
+        check_resumable(saved, run, Path("run/model_1.pt"))

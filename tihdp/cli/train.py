@@ -105,10 +105,14 @@ def resumed_training(state: dict, seed: int, num_workers: int, cfg: TrainConfig 
 
 
 def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
-    """A resumed run must be the same method on the same scenario as the checkpoint's: the command line composes
-    the config afresh (defaults included), and e.g. tihdp_nocom's weights load into tihdp without complaint."""
+    """A resumed run must be the same method on the same scenario as the checkpoint's, with l* from the same source
+    (``algo.targets``): the command line composes the config afresh (defaults included), and e.g. tihdp_nocom's
+    weights load into tihdp without complaint."""
     want = {"method": saved["method"]["name"], "task": saved["task"]["name"]}
     have = {"method": run.method.name, "task": run.task.name}
+    targets = saved["algo"].get("targets", "policy")
+    if targets != run.algo.targets:  # pi_hi untrained, or trained: not the same run (a second stage is init=)
+        want["algo.targets"], have["algo.targets"] = targets, run.algo.targets
     if want != have:
         args = " ".join(f"{k}={v}" for k, v in want.items())
         raise ConfigError("resume", f"{path} was trained with {args}; add {args} to continue it "
