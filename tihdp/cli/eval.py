@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tihdp.cli.common import ProgressLine, one_line_errors, top_level, write_json
-from tihdp.config.schema import POLICIES, EvalConfig, PhysicsConfig, TaskConfig
+from tihdp.config.schema import POLICIES, EvalConfig, PhysicsConfig, TaskConfig, saved_targets
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
@@ -85,7 +85,7 @@ def _main(cfg: DictConfig) -> dict:
                                                     checkpoint=str(run.checkpoint)))
             print(f"task={run.task.name} checkpoint={run.checkpoint}: unsupported ({err})")
             return {"status": "unsupported"}
-        if controller.train_config["algo"].get("targets", "policy") == "oracle":
+        if saved_targets(controller.train_config) == "oracle":
             print(f"note: {path} was trained with algo.targets=oracle, so its pi_hi never learned; "
                   f"scripts/swap_layers.py evaluates its pi_lo with the scripted team's targets", file=sys.stderr)
         policy_name = f"{controller.hierarchy.method.name}:{path}"

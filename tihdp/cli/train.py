@@ -29,7 +29,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tihdp.cli.common import one_line_errors, top_level, write_json
-from tihdp.config.schema import AlgoConfig, MethodConfig, PhysicsConfig, TaskConfig, TrainConfig
+from tihdp.config.schema import AlgoConfig, MethodConfig, PhysicsConfig, TaskConfig, TrainConfig, saved_targets
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
@@ -110,7 +110,7 @@ def check_resumable(saved: dict, run: TrainConfig, path: Path) -> None:
     weights load into tihdp without complaint."""
     want = {"method": saved["method"]["name"], "task": saved["task"]["name"]}
     have = {"method": run.method.name, "task": run.task.name}
-    targets = saved["algo"].get("targets", "policy")
+    targets = saved_targets(saved)
     if targets != run.algo.targets:  # pi_hi untrained, or trained: not the same run (a second stage is init=)
         want["algo.targets"], have["algo.targets"] = targets, run.algo.targets
     if want != have:

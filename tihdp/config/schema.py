@@ -28,6 +28,12 @@ LO_RETURNS = ("episode", "target")
 TARGETS = ("policy", "oracle")
 """Where training takes l* from (``algo.targets``): pi_hi through the method's selector, or the scripted team."""
 
+
+def saved_targets(config: dict) -> str:
+    """``algo.targets`` of a checkpoint's stored config: ``policy`` for one saved before the field existed."""
+    return config["algo"].get("targets", "policy")
+
+
 WEIGHT_CLASSES = ("light", "medium", "heavy")
 """Object weight classes, in the order objects are numbered: all light ones first, then medium, then heavy."""
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import torch
 
-from tihdp.config.schema import MethodConfig, TaskConfig
+from tihdp.config.schema import MethodConfig, TaskConfig, saved_targets
 from tihdp.config.validate import ConfigError, to_typed
 from tihdp.control.commands import NUM_COMMANDS
 from tihdp.export import metadata as md
@@ -127,7 +127,7 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path) -> dict:
     if method.partner_target:
         raise ConfigError("checkpoint", "was trained with method.partner_target=true, which tihdp-deploy does not "
                           "run (robots do not share their targets l*); export one trained without it")
-    if cfg["algo"].get("targets", "policy") == "oracle":
+    if saved_targets(cfg) == "oracle":
         raise ConfigError("checkpoint", "was trained with algo.targets=oracle, so its pi_hi never learned; train "
                           "pi_hi on it first (tihdp-train init=<checkpoint> init_layers=[lo]) and export that run")
     policy = HierarchicalPolicy.from_checkpoint(checkpoint, task, num_envs=1)

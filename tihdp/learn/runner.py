@@ -165,10 +165,10 @@ class HierarchicalRunner:
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
         self.alg_lo = build_ppo(henv.observe_lo(), "lo", henv.num_agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
-        if getattr(henv, "targets", "policy") != algo.targets:
-            raise ValueError(f"algo.targets={algo.targets!r} but the env takes its targets from "
-                             f"{getattr(henv, 'targets', 'policy')!r}: build it with HierarchicalEnv(..., "
-                             f"targets=cfg.algo.targets)")
+        env_targets = getattr(henv, "targets", "policy")
+        if env_targets != algo.targets:
+            raise ValueError(f"algo.targets={algo.targets!r} but the env takes its targets from {env_targets!r}: "
+                             f"build it with HierarchicalEnv(..., targets=cfg.algo.targets)")
         self.oracle = algo.targets == "oracle"  # the scripted team's targets: pi_hi neither acts nor learns
         self.writer = writer
         self.iteration = 0
