@@ -10,7 +10,9 @@ target a medium disc and are in contact range of it (centre distance below ``--c
 m, half a chassis 0.14-0.15 m, 0.05 m of slack), their median lateral separation across the disc-to-goal line, the
 share of their commands that drive straight forward, and the disc's mean speed towards its goal in those steps (two
 robots abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the
-mean over episodes of how far the medium disc ended from its start.
+mean over episodes of how far the medium disc ended from its start. Once every light disc is delivered only the
+medium and heavy discs are left to choose from: the share of steps in that phase, and the share of its robot-steps
+that target the heavy disc (the scripted team, which knows the weights, sends nobody there).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     """The row's figures for one eval run folder, over the control steps from ``from_step`` on (the medium
     displacement is over the whole episode)."""
     by_class = np.zeros(3)
-    steps = shared = 0
+    steps = shared = late_steps = late_heavy = late_targeted = 0
     lateral, speed, straight, displacement = [], [], [], []
     for ep in read_episodes(path):
         cls = np.asarray(ep.object_class)
@@ -43,6 +45,11 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
             displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
         target, command, pos = target[from_step:], command[from_step:], pos[from_step:]
         obj, goal = obj[from_step:], goal[from_step:]
+        late = np.asarray(ep.delivered)[:-1][from_step:][:, cls == 0].all(1)  # (T,): no light disc left to deliver
+        late_steps += int(late.sum())
+        late_target = target[late]
+        late_targeted += int((late_target >= 0).sum())
+        late_heavy += int((cls[late_target[late_target >= 0]] == 2).sum())
         has = target >= 0
         by_class += np.bincount(cls[target[has]], minlength=3)[:3]
         steps += len(target)
@@ -62,13 +69,14 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     if not steps:
         raise SystemExit(f"error: {path}: no recorded steps (run tihdp-eval with record=<episodes>; episodes longer "
                          f"than --from-step={from_step})")
-    share = by_class / max(by_class.sum(), 1)
     nan = float("nan")
+    share = by_class / by_class.sum() if by_class.sum() else np.full(3, nan)  # nan: no l* recorded (scripted)
     return {"light": share[0], "medium": share[1], "heavy": share[2], "shared": shared / steps,
             "pair_steps": len(speed) / steps, "lateral": float(np.median(lateral)) if lateral else nan,
             "straight": float(np.mean(straight)) if straight else nan,
             "speed": float(np.mean(speed)) if speed else nan,
-            "displacement": float(np.mean(displacement)) if displacement else nan}
+            "displacement": float(np.mean(displacement)) if displacement else nan,
+            "late": late_steps / steps, "late_heavy": late_heavy / late_targeted if late_targeted else nan}
 
 
 def main() -> None:
@@ -86,13 +94,13 @@ def main() -> None:
             raise SystemExit(f"error: {f}: not found (the folder of a tihdp-eval run with record=<episodes>)")
     print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
           "| their lateral separation (m) | their commands straight forward | its speed to goal (m/s) "
-          "| medium displacement (m) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| medium displacement (m) | steps with no light disc left | their l* heavy |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for run, f in zip(args.runs, files, strict=True):
         s = summarise(f, args.contact, args.from_step)
         print(f"| {run} | {s['light']:.2f} | {s['medium']:.2f} | {s['heavy']:.2f} | {s['shared']:.2f} "
               f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['speed']:.3f} "
-              f"| {s['displacement']:.2f} |")
+              f"| {s['displacement']:.2f} | {s['late']:.2f} | {s['late_heavy']:.2f} |")
 
 
 if __name__ == "__main__":

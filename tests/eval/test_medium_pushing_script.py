@@ -20,7 +20,8 @@ def episode(steps: int = 10):
     command = np.zeros((steps + 1, 3), dtype=int)  # forward/right for all; the test makes some straight
     return SimpleNamespace(object_class=np.array([0, 1]), target=np.tile([1, 1, 0], (steps + 1, 1)),
                            command=command, robot_pose=pose, object_pos=obj,
-                           goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)), meta={"control_freq": "10"})
+                           goal_pos=np.tile([[5.0, 6.0], [3.0, 0.0]], (steps + 1, 1, 1)),
+                           delivered=np.zeros((steps + 1, 2), dtype=bool), meta={"control_freq": "10"})
 
 
 def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
@@ -50,3 +51,19 @@ def test_from_step_counts_only_the_late_steps(monkeypatch, load_script):
     assert late["displacement"] == pytest.approx(0.2)  # still over the whole episode
     with pytest.raises(SystemExit, match="no recorded steps"):
         mod.summarise(Path("x.mcap"), contact=0.45, from_step=10)
+
+
+def test_the_phase_with_no_light_disc_left(monkeypatch, load_script):
+    mod = load_script("medium_pushing")
+    ep = episode()
+    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
+    assert mod.summarise(Path("x.mcap"), contact=0.45)["late"] == 0.0  # the light disc is never delivered
+    ep.object_class = np.array([0, 2])  # the second disc is heavy now
+    ep.delivered[4:, 0] = True  # the light disc is in from step 4 on
+    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
+    s = mod.summarise(Path("x.mcap"), contact=0.45)
+    assert s["late"] == pytest.approx(6 / 10)
+    assert s["late_heavy"] == pytest.approx(2 / 3)  # robots 0 and 1 on the heavy disc, robot 2 on the light one
+    ep.target[:] = -1  # a controller that records no l*
+    s = mod.summarise(Path("x.mcap"), contact=0.45)
+    assert np.isnan(s["light"]) and np.isnan(s["late_heavy"])
