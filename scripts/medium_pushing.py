@@ -12,7 +12,8 @@ share of their commands that drive straight forward, and the disc's mean speed t
 robots abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the
 mean over episodes of how far the medium disc ended from its start. Once every light disc is delivered only the
 medium and heavy discs are left to choose from: the share of steps in that phase, and the share of its robot-steps
-that target the heavy disc (the scripted team, which knows the weights, sends nobody there).
+that target the heavy disc (the scripted team, which knows the weights, sends nobody there), and the share of its
+steps with the medium disc still out in which at least two robots target it.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     """The row's figures for one eval run folder, over the control steps from ``from_step`` on (the medium
     displacement is over the whole episode)."""
     by_class = np.zeros(3)
-    steps = shared = late_steps = late_heavy = late_targeted = 0
+    steps = shared = late_steps = late_heavy = late_targeted = late_open = late_pairs = 0
     lateral, speed, straight, displacement = [], [], [], []
     for ep in read_episodes(path):
         cls = np.asarray(ep.object_class)
@@ -50,6 +51,11 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
         late_target = target[late]
         late_targeted += int((late_target >= 0).sum())
         late_heavy += int((cls[late_target[late_target >= 0]] == 2).sum())
+        medium = np.nonzero(cls == 1)[0]
+        out = ~np.asarray(ep.delivered)[:-1][from_step:][:, medium]  # (T, medium discs): not yet delivered
+        paired = ((target[:, :, None] == medium).sum(1) >= 2) & out  # (T, medium discs): >= 2 robots on it
+        late_open += int((late & out.any(1)).sum())
+        late_pairs += int((late & paired.any(1)).sum())
         has = target >= 0
         by_class += np.bincount(cls[target[has]], minlength=3)[:3]
         steps += len(target)
@@ -76,7 +82,8 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
             "straight": float(np.mean(straight)) if straight else nan,
             "speed": float(np.mean(speed)) if speed else nan,
             "displacement": float(np.mean(displacement)) if displacement else nan,
-            "late": late_steps / steps, "late_heavy": late_heavy / late_targeted if late_targeted else nan}
+            "late": late_steps / steps, "late_heavy": late_heavy / late_targeted if late_targeted else nan,
+            "late_pairs": late_pairs / late_open if late_open else nan}
 
 
 def main() -> None:
@@ -94,13 +101,13 @@ def main() -> None:
             raise SystemExit(f"error: {f}: not found (the folder of a tihdp-eval run with record=<episodes>)")
     print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
           "| their lateral separation (m) | their commands straight forward | its speed to goal (m/s) "
-          "| medium displacement (m) | steps with no light disc left | their l* heavy |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| medium displacement (m) | steps with no light disc left | their l* heavy | their >= 2 on the medium |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for run, f in zip(args.runs, files, strict=True):
         s = summarise(f, args.contact, args.from_step)
         print(f"| {run} | {s['light']:.2f} | {s['medium']:.2f} | {s['heavy']:.2f} | {s['shared']:.2f} "
               f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['speed']:.3f} "
-              f"| {s['displacement']:.2f} | {s['late']:.2f} | {s['late_heavy']:.2f} |")
+              f"| {s['displacement']:.2f} | {s['late']:.2f} | {s['late_heavy']:.2f} | {s['late_pairs']:.2f} |")
 
 
 if __name__ == "__main__":
