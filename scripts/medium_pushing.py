@@ -37,32 +37,32 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     lateral, speed, straight, displacement = [], [], [], []
     for ep in read_episodes(path):
         cls = np.asarray(ep.object_class)
+        medium = np.nonzero(cls == 1)[0]
         target = np.asarray(ep.target)[:-1]  # (T, N), -1 where none
         command = np.asarray(ep.command)[:-1]
         pos = np.asarray(ep.robot_pose)[:-1, :, :2]
         obj, goal = np.asarray(ep.object_pos), np.asarray(ep.goal_pos)
         control_freq = float(ep.meta["control_freq"])  # Hz, one recorded row per control step
-        for m in np.nonzero(cls == 1)[0]:
+        for m in medium:
             displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
         target, command, pos = target[from_step:], command[from_step:], pos[from_step:]
         obj, goal = obj[from_step:], goal[from_step:]
-        late = np.asarray(ep.delivered)[:-1][from_step:][:, cls == 0].all(1)  # (T,): no light disc left to deliver
+        delivered = np.asarray(ep.delivered)[:-1][from_step:]  # (T, M)
+        late = delivered[:, cls == 0].all(1)  # (T,): no light disc left to deliver
         late_steps += int(late.sum())
-        late_target = target[late]
-        late_targeted += int((late_target >= 0).sum())
-        late_heavy += int((cls[late_target[late_target >= 0]] == 2).sum())
-        medium = np.nonzero(cls == 1)[0]
-        out = ~np.asarray(ep.delivered)[:-1][from_step:][:, medium]  # (T, medium discs): not yet delivered
-        paired = ((target[:, :, None] == medium).sum(1) >= 2) & out  # (T, medium discs): >= 2 robots on it
+        late_target = target[late][target[late] >= 0]
+        late_targeted += len(late_target)
+        late_heavy += int((cls[late_target] == 2).sum())
+        paired = (target[:, :, None] == medium).sum(1) >= 2  # (T, medium discs): >= 2 robots target it
+        shared += int(paired.sum())
+        out = ~delivered[:, medium]  # (T, medium discs): not delivered yet
         late_open += int((late & out.any(1)).sum())
-        late_pairs += int((late & paired.any(1)).sum())
+        late_pairs += int((late & (paired & out).any(1)).sum())
         has = target >= 0
         by_class += np.bincount(cls[target[has]], minlength=3)[:3]
         steps += len(target)
-        for m in np.nonzero(cls == 1)[0]:
-            on = target == m
-            shared += int((on.sum(1) >= 2).sum())
-            at = on & (np.linalg.norm(pos - obj[:-1, m, None], axis=-1) < contact)
+        for m in medium:
+            at = (target == m) & (np.linalg.norm(pos - obj[:-1, m, None], axis=-1) < contact)
             u = goal[:-1, m] - obj[:-1, m]
             u /= np.linalg.norm(u, axis=-1, keepdims=True).clip(1e-6)
             v = (obj[1:, m] - obj[:-1, m]) * control_freq

@@ -3,9 +3,13 @@ started from another run's weights (``init=``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 SMALL = ["task=tiny", "algo.num_envs=2", "algo.num_steps_per_env=8", "algo.num_workers=1", "algo.save_interval=1"]
 
@@ -77,8 +81,6 @@ def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_d
 
 
 def test_find_checkpoint_takes_the_newest_model_of_a_run_or_a_shipped_policy_s_folder(tmp_path):
-    import pytest
-
     from tihdp.cli.train import find_checkpoint
     from tihdp.config import ConfigError
 
@@ -96,11 +98,6 @@ def test_find_checkpoint_takes_the_newest_model_of_a_run_or_a_shipped_policy_s_f
 
 def test_resume_refuses_other_targets(tmp_path):
     """A run trained under the scripted team's targets continues only under them; a second stage is ``init=``."""
-    import dataclasses
-    from pathlib import Path
-
-    import pytest
-
     from tihdp.cli.train import check_resumable
     from tihdp.config import load_task
     from tihdp.config.schema import TrainConfig

@@ -63,8 +63,6 @@ def test_the_phase_with_no_light_disc_left(monkeypatch, load_script):
     assert mod.summarise(Path("x.mcap"), contact=0.45)["late_pairs"] == pytest.approx(3 / 6)  # steps 4-6 of 4-9
     ep.target[7:, 1] = 1
     ep.object_class = np.array([0, 2])  # the second disc is heavy now
-    ep.delivered[4:, 0] = True  # the light disc is in from step 4 on
-    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
     s = mod.summarise(Path("x.mcap"), contact=0.45)
     assert s["late"] == pytest.approx(6 / 10)
     assert s["late_heavy"] == pytest.approx(2 / 3)  # robots 0 and 1 on the heavy disc, robot 2 on the light one
