@@ -6,3 +6,4 @@ communicate: true      # request/response signals of eqs 2-3
 k_phi: 0.1             # Table II
 signal_init_p: 0.1     # p(alpha = 1), p(beta = 1) of the untrained pi_hi (0.5: no bias; docs/method.md)
 partner_target: false  # o_lo + 1 feature: nearest robot pursues the same l* (not in the paper; docs/method.md)
+hi_interval: 1         # control steps per pi_hi decision, its action held in between (not in the paper; docs/method.md)

@@ -202,8 +202,8 @@ def _collected(lo_returns: str):
     targets = []
     select = runner.henv.select
 
-    def recording(actions):
-        select(actions)
+    def recording(*args):
+        select(*args)
         targets.append(torch.where(runner.henv.has_target, runner.henv.target, -1).reshape(-1).clone())
 
     runner.henv.select = recording

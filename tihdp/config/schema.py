@@ -277,6 +277,8 @@ class MethodConfig:
                               "allocation; 0.5: no bias, the paper does not say)", gt=0.0)
     partner_target: bool = _f(False, "o_lo gains a feature: 1 where the nearest other robot pursues the same "
                               "target l* (not in the paper; not exportable)")
+    hi_interval: int = _f(1, "control steps per decision of pi_hi, its action held in between (1: every step, "
+                          "as eq 4 is applied; the paper does not say)", ge=1)
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
@@ -435,4 +437,8 @@ class TrainConfig:
             what = "K (task.num_nearest_objects)" if self.method.allocation == "local" else "M (objects)"
             return [("method", f"{self.method.name} picks one of {what} and needs at least 2 to choose from; "
                                f"{self.task.name} gives {choices}")]
+        if self.algo.num_steps_per_env % self.method.hi_interval:
+            return [("algo.num_steps_per_env", f"must be a multiple of method.hi_interval ({self.method.hi_interval}):"
+                                               f" pi_hi's rollout holds whole decisions (got "
+                                               f"{self.algo.num_steps_per_env})")]
         return []

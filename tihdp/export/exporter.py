@@ -140,7 +140,7 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path) -> dict:
         "method": {"name": method.name, "allocation": method.allocation,
                    "communicate": method.communicate, "k_phi": method.k_phi,
                    "include_self": selector.include_self if selector is not None else True,
-                   "hi_distribution": dist},
+                   "hi_distribution": dist, "hi_interval": method.hi_interval},
         "num_nearest_objects": k, "num_nearest_robots": j,
         "trained_scenario": {"name": task.name, "num_robots": n, "num_objects": m, "goal_radius": task.goal_radius,
                              "objects": cfg["task"]["objects"], "episode_length": task.episode_length},

@@ -80,6 +80,11 @@ class Hierarchy:
         self.target = torch.zeros_like(self.last)
         self.has_target = torch.zeros_like(self.last, dtype=torch.bool)
         self.info: dict[str, torch.Tensor] = {}
+        self.hi_interval = method.hi_interval
+        self.steps = torch.zeros(b, dtype=torch.long)
+        """Control steps since each env's episode began (:meth:`select` counts them)."""
+        self.held: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        """pi_hi's last decision per robot: its action (B, N, A) long and the K objects it observed (ids, mask)."""
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
         """Forget the given envs' last commands, priorities and targets (all when None)."""
@@ -89,7 +94,13 @@ class Hierarchy:
         self.last = torch.where(keep, self.last, STOP)
         self.target = torch.where(keep, self.target, 0)
         self.has_target = self.has_target & keep
+        self.steps = torch.where(keep[:, 0], self.steps, 0)
         self.selector.reset(None if env_ids is None else torch.as_tensor(env_ids).long())
+
+    def deciding(self) -> torch.Tensor:
+        """The envs whose pi_hi decides at this step: on an episode's first step and every ``method.hi_interval``
+        steps after. Shape: (B,) bool."""
+        return self.steps % self.hi_interval == 0
 
     def agent_mask(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Bool mask over the flattened agents (B * N,) of the given envs."""
@@ -109,14 +120,44 @@ class Hierarchy:
         return TensorDict({"hi_actor": self._flat(o_hi), "hi_critic": self._flat(critic)},
                           batch_size=[self.num_agents], device=self.device)
 
-    def select(self, state: TransportState, hi_actions: torch.Tensor | None) -> None:
-        """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP); None with
-        a :class:`TeamSelector`, which needs no actions."""
-        a = None
-        if hi_actions is not None:
-            a = hi_actions.detach().to("cpu").reshape(self.num_envs, self.num_robots, -1)
-            a = a.round().long() if self.method.allocation == "priority" else a[..., 0].round().long()
-        self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, a)
+    def select(self, state: TransportState, hi_actions: torch.Tensor | None,
+               decide: torch.Tensor | None = None) -> None:
+        """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP) and count the
+        step.
+
+        Args:
+            state: The state the actions were taken in (:meth:`observe_hi` of it came first).
+            hi_actions: pi_hi's actions; None with a :class:`TeamSelector`, which needs none, or where no env
+                decides.
+            decide: (B,) bool, the envs whose robots take ``hi_actions`` now (None: every env). The others keep
+                their last decision: its action and the K objects it was taken on, less those delivered since.
+        """
+        if isinstance(self.selector, TeamSelector):
+            self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, hi_actions)
+            self.steps = self.steps + 1
+            return
+        b, n = self.num_envs, self.num_robots
+        decide = torch.ones(b, dtype=torch.bool) if decide is None else decide.to("cpu").bool()
+        if self.held is None and not decide.all():
+            raise ValueError("pi_hi has not decided yet: the first step of select() needs every env to decide")
+        if hi_actions is None and decide.any():
+            raise ValueError("hi_actions is None, but some env decides at this step")
+        if hi_actions is None:
+            a, ids, mask = self.held
+        else:
+            a = hi_actions.detach().to("cpu").reshape(b, n, -1).round().long()
+            ids, mask = self.ids, self.mask
+            if not decide.all():
+                d = decide.view(b, 1, 1)
+                a, ids, mask = (torch.where(d, new, old) for new, old in zip((a, ids, mask), self.held, strict=True))
+        self.held = (a, ids, mask)
+        if self.hi_interval > 1:  # a held decision's objects may have been delivered since: those drop out, and
+            mask = mask & ~state.delivered.bool().gather(1, ids.flatten(1)).view_as(ids)
+            gone = ~mask.any(-1, keepdim=True)  # where none is left, the objects observed now stand in
+            ids, mask = torch.where(gone, self.ids, ids), torch.where(gone, self.mask, mask)
+        a = a if self.method.allocation == "priority" else a[..., 0]
+        self.target, self.has_target, self.info = self.selector.select(state, ids, mask, a)
+        self.steps = self.steps + 1
 
     def observe_lo(self, state: TransportState) -> TensorDict:
         """pi_lo's actor and critic inputs for the current target."""
@@ -213,8 +254,8 @@ class HierarchicalEnv(Hierarchy):
     def observe_hi(self) -> TensorDict:  # type: ignore[override]
         return super().observe_hi(self.state)
 
-    def select(self, hi_actions: torch.Tensor | None) -> None:  # type: ignore[override]
-        super().select(self.state, hi_actions)
+    def select(self, hi_actions: torch.Tensor | None, decide: torch.Tensor | None = None) -> None:  # type: ignore[override]
+        super().select(self.state, hi_actions, decide)
 
     def observe_lo(self) -> TensorDict:  # type: ignore[override]
         return super().observe_lo(self.state)

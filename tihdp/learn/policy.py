@@ -107,7 +107,21 @@ class HierarchicalPolicy:
     def allocate(self, state: TransportState) -> None:
         """The upper layers alone: pi_hi and the method's selector set ``hierarchy.target`` / ``has_target``."""
         h = self.hierarchy
-        h.select(state, self._act(self.actor_hi, h.observe_hi(state), self.sample_hi))
+        obs = h.observe_hi(state)
+        if h.hi_interval == 1:
+            h.select(state, self._act(self.actor_hi, obs, self.sample_hi))
+            return
+        # method.hi_interval > 1: pi_hi steps (its LSTM included) only where it decides; the others hold
+        decide = h.deciding()
+        before = self.actor_hi.get_hidden_state() if self.actor_hi.is_recurrent else None
+        actions = self._act(self.actor_hi, obs, self.sample_hi)
+        if before is not None and not decide.all():
+            rows = decide.repeat_interleave(h.num_robots).view(1, -1, 1)
+            after = self.actor_hi.get_hidden_state()
+            keep = (lambda a, b: torch.where(rows, a, b))  # noqa: E731
+            self.actor_hi.reset(hidden_state=tuple(map(keep, after, before)) if isinstance(after, tuple)
+                                else keep(after, before))
+        h.select(state, actions, decide)
 
     @torch.no_grad()
     def control(self, state: TransportState) -> torch.Tensor:

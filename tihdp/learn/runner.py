@@ -143,6 +143,17 @@ def keep_normalizer(alg, layer: str) -> None:
     normalizer.until = int(normalizer.count)
 
 
+def _decision_step(reward, done, time_out, r_hi, dones, time_outs):
+    """One control step into pi_hi's current decision (``method.hi_interval`` steps, all envs at once): its
+    reward is eq 7 summed over the decision's steps up to the first episode end among them, and that end (and
+    whether it was a time-out) ends the decision's transition. None starts a decision. Shapes: (B * N,)."""
+    if reward is None:
+        return r_hi.clone(), dones.clone(), time_outs.clone()
+    running = ~done
+    return (reward + torch.where(running, r_hi, torch.zeros_like(r_hi)), done | (dones & running),
+            time_out | (time_outs & running))
+
+
 class HierarchicalRunner:
     """Trains both TIHDP layers with MAPPO on a :class:`HierarchicalEnv`.
 
@@ -160,8 +171,12 @@ class HierarchicalRunner:
         width, dist = hi_action_dim(cfg.method, task.num_nearest_objects)
         choices = None if dist == "bernoulli" else hi_num_choices(cfg.method, task.num_nearest_objects,
                                                                    task.num_objects)
+        self.hi_interval = cfg.method.hi_interval
+        if algo.num_steps_per_env % self.hi_interval:
+            raise ValueError(f"algo.num_steps_per_env ({algo.num_steps_per_env}) must be a multiple of "
+                             f"method.hi_interval ({self.hi_interval})")
         self.alg_hi = build_ppo(henv.observe_hi(), "hi", henv.num_agents, width, algo.hi, dist, choices,
-                                algo.num_steps_per_env, self.device,
+                                algo.num_steps_per_env // self.hi_interval, self.device,
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
         self.alg_lo = build_ppo(henv.observe_lo(), "lo", henv.num_agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
@@ -185,8 +200,16 @@ class HierarchicalRunner:
         logs: dict[str, list] = {}
         per_target = self.cfg.algo.lo_returns == "target"
         previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
-        for _ in range(self.cfg.algo.num_steps_per_env):
-            h.select(None if self.oracle else self.alg_hi.act(obs_hi))
+        interval = self.hi_interval
+        everyone, nobody = torch.ones(h.num_envs, dtype=torch.bool), torch.zeros(h.num_envs, dtype=torch.bool)
+        for t in range(self.cfg.algo.num_steps_per_env):
+            if self.oracle:
+                h.select(None)
+            elif t % interval == 0:  # pi_hi decides for every env (see _decision_step for what it is paid)
+                h.select(self.alg_hi.act(obs_hi), everyone)
+                hi_reward, hi_done, hi_time_out = None, None, None
+            else:
+                h.select(None, nobody)
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self.alg_lo.act(h.observe_lo())
@@ -196,7 +219,10 @@ class HierarchicalRunner:
                 previous = (*acted_for, dones)
             obs_hi = h.observe_hi()
             if not self.oracle:
-                self.alg_hi.process_env_step(obs_hi, r_hi, dones, extras)
+                hi_reward, hi_done, hi_time_out = _decision_step(hi_reward, hi_done, hi_time_out, r_hi, dones,
+                                                                 extras["time_outs"])
+                if (t + 1) % interval == 0:
+                    self.alg_hi.process_env_step(obs_hi, hi_reward, hi_done, {"time_outs": hi_time_out})
             self.alg_lo.process_env_step(obs_hi, r_lo, dones, extras)  # obs is used by rsl-rl's RND only
             env_done = dones.reshape(-1, n)[:, 0].cpu()
             self._episode_return += r_hi.reshape(-1, n)[:, 0].cpu()
