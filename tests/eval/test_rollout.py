@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import torch
 
 from tihdp.config import RandomPolicyConfig, ScriptedPolicyConfig, load_task
 from tihdp.control.scripted import RandomCommands, ScriptedPusher
@@ -54,3 +55,22 @@ def test_numbers_do_not_depend_on_parallelism(physics):
 def test_summary_means():
     s = summarize([dict(tcr=1.0, ftcr=1.0), dict(tcr=0.5, ftcr=0.0)])
     assert s["tcr_mean"] == pytest.approx(0.75) and s["ftcr_mean"] == pytest.approx(0.5)
+
+
+def test_idle_envs_stop_without_writing_into_the_controllers_tensor(tiny_task, physics):
+    """Idle copies (more copies than episodes left) get STOP in a new tensor: a controller that keeps what it
+    returned (the learned one keeps it as its last commands) finds it as it returned it."""
+
+    class Keeping(RandomCommands):
+        def act(self, state):
+            out = super().act(state)
+            self.kept.append((out, out.clone()))
+            return out
+
+    env = make_env(load_task("tiny", episode_length=30), physics, num_envs=2)
+    controller = Keeping(0)
+    controller.kept = []
+    result = run_episodes(env, controller, episodes=3, seed=11)
+    env.close()
+    assert len(result["per_episode"]) == 3
+    assert all(torch.equal(returned, copy) for returned, copy in controller.kept)

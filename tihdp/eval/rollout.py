@@ -90,9 +90,9 @@ def run_episodes(env, controller: Controller, episodes: int, seed: int, progress
             observer.episode_start(e, e, seed + e, state)
     records: dict[int, dict] = {}
     while len(records) < episodes:
-        commands = controller.act(state)
         idle = torch.tensor([e < 0 for e in episode_of])
-        commands[idle] = STOP
+        # a new tensor, not an in-place write: the controller may keep the one it returned (as its last commands)
+        commands = torch.where(idle.unsqueeze(-1), STOP, controller.act(state))
         if observer is not None:
             observer.step(state, commands, controller_info(controller))
         out = env.step(commands)
