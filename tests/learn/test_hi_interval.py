@@ -11,10 +11,11 @@ from learn_helpers import METHODS, make_runner, small_cfg
 
 from tihdp.config import ConfigError, load_task
 from tihdp.config.validate import check_rules
-from tihdp.learn.hierarchy import Hierarchy
+from tihdp.learn.hierarchy import HierarchicalEnv, Hierarchy
 from tihdp.learn.policy import HierarchicalPolicy
-from tihdp.learn.runner import _decision_step
+from tihdp.learn.runner import HierarchicalRunner, _decision_step
 from tihdp.sim.state import TransportState
+from tihdp.sim.vec.env import TransportVecEnv
 
 TASK = load_task("paper_2L1M1H_3R")  # N = 3 robots, M = 4 objects, K = 3
 
@@ -142,6 +143,16 @@ def test_rollout_length_must_hold_whole_decisions():
     cfg.method = _method("tihdp", 3)  # 8 steps per rollout
     with pytest.raises(ConfigError, match=r"algo\.num_steps_per_env.*multiple of method\.hi_interval \(3\)"):
         check_rules(cfg, "")
+
+
+def test_runner_refuses_a_rollout_of_partial_decisions(tmp_path):
+    """A runner built in code (no CLI) runs the same checks."""
+    cfg = small_cfg(TASK, "tihdp")
+    cfg.method = _method("tihdp", 3)
+    env = TransportVecEnv(TASK, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=0)
+    with pytest.raises(ConfigError, match=r"algo\.num_steps_per_env.*multiple of method\.hi_interval \(3\)"):
+        HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg, log_dir=str(tmp_path))
+    env.close()
 
 
 def test_loaded_policy_steps_pi_hi_s_lstm_only_where_it_decides(tmp_path):

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from tihdp.config.schema import TrainConfig
-from tihdp.config.validate import ConfigError
+from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
 from tihdp.learn.models import build_ppo
 
@@ -171,10 +171,8 @@ class HierarchicalRunner:
         width, dist = hi_action_dim(cfg.method, task.num_nearest_objects)
         choices = None if dist == "bernoulli" else hi_num_choices(cfg.method, task.num_nearest_objects,
                                                                    task.num_objects)
+        check_rules(cfg, "")  # the CLI's checks, for configs built in code (e.g. whole pi_hi decisions per rollout)
         self.hi_interval = cfg.method.hi_interval
-        if algo.num_steps_per_env % self.hi_interval:
-            raise ValueError(f"algo.num_steps_per_env ({algo.num_steps_per_env}) must be a multiple of "
-                             f"method.hi_interval ({self.hi_interval})")
         self.alg_hi = build_ppo(henv.observe_hi(), "hi", henv.num_agents, width, algo.hi, dist, choices,
                                 algo.num_steps_per_env // self.hi_interval, self.device,
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
