@@ -152,6 +152,7 @@ def test_exporting_again_replaces_the_folder(exported, run_dir, tmp_path, monkey
     (["checkpoint=RUN", "+extra=1"], "error: extra: unknown key; allowed: checkpoint, out"),
     (["checkpoint=partner.pt"], "error: checkpoint: was trained with method.partner_target=true"),
     (["checkpoint=oracle.pt"], "error: checkpoint: was trained with algo.targets=oracle, so its pi_hi never learned"),
+    (["checkpoint=evidence.pt"], "error: checkpoint: was trained with method.weight_evidence=true"),
 ])
 def test_bad_input_one_line_error_and_nothing_written(args, message, run_dir, tmp_path, monkeypatch, capsys):
     (tmp_path / "notes.txt").write_text("not a checkpoint")
@@ -164,6 +165,9 @@ def test_bad_input_one_line_error_and_nothing_written(args, message, run_dir, tm
     ckpt["config"]["method"]["partner_target"] = False
     ckpt["config"]["algo"]["targets"] = "oracle"  # pi_hi as initialised: not a policy to deploy
     torch.save(ckpt, tmp_path / "oracle.pt")
+    ckpt["config"]["algo"]["targets"] = "policy"
+    ckpt["config"]["method"]["weight_evidence"] = True  # o_hi features the deploy runtime does not compute
+    torch.save(ckpt, tmp_path / "evidence.pt")
     listing = lambda: sorted(map(str, [*tmp_path.rglob("*"), *run_dir.rglob("*")]))  # noqa: E731
     before = listing()
     assert export([a.replace("RUN", str(run_dir)) for a in args], tmp_path, monkeypatch) == 2

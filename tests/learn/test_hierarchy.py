@@ -105,6 +105,27 @@ def test_partner_target_widens_o_lo_in_training_and_in_the_loaded_policy(tmp_pat
     env.close()
 
 
+def test_weight_evidence_widens_o_hi_in_training_and_in_the_loaded_policy(tmp_path):
+    from dataclasses import replace
+
+    from tihdp.allocation.evidence import EVIDENCE_DIM
+
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.method = replace(cfg.method, weight_evidence=True)
+    runner, env = make_runner(task, "tihdp", str(tmp_path), cfg=cfg)
+    runner.learn(1, progress=lambda line: None)
+    k, j = task.num_nearest_objects, task.num_nearest_robots
+    assert runner.henv.observe_hi()["hi_actor"].shape == (6, task_allocation_obs_dim(k, j, EVIDENCE_DIM))
+    assert runner.henv.evidence is not None and runner.henv.evidence.count.shape == (2, 4, EVIDENCE_DIM)
+    policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs=2)
+    assert policy.hierarchy.evidence is not None
+    policy.reset()
+    assert policy.act(env.reset()).shape == (2, 3)
+    env.close()
+
+
 def test_resume_restores_weights_optimiser_lr_iteration_and_rng(tmp_path):
     torch.manual_seed(0)
     task = load_task("paper_2L1M1H_3R", episode_length=6)

@@ -279,6 +279,12 @@ class MethodConfig:
                               "target l* (not in the paper; not exportable)")
     hi_interval: int = _f(1, "control steps per decision of pi_hi, its action held in between (1: every step, "
                           "as eq 4 is applied; the paper does not say)", ge=1)
+    weight_evidence: bool = _f(False, "o_hi's object slots gain two features: the steps the disc stood still while "
+                               "one robot / two or more drove into it (not in the paper; not exportable)")
+    evidence_contact: float = _f(0.45, "weight evidence: centre distance (m) at which a robot touches a disc (disc "
+                                 "radius 0.25 + robot half-length 0.14 + 0.06)", gt=0.0)
+    evidence_still_speed: float = _f(0.02, "weight evidence: a disc slower than this (m/s) stands still", gt=0.0)
+    evidence_steps: int = _f(20, "weight evidence: step counts are divided by this and capped at 1", ge=1)
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
@@ -287,6 +293,9 @@ class MethodConfig:
             return [("signal_init_p", "must be in (0, 1)")]
         if self.allocation != "priority" and self.communicate:
             return [("communicate", f"only the priority allocation communicates; set false for {self.allocation}")]
+        if self.weight_evidence and self.allocation == "global":
+            return [("weight_evidence", "extends o_hi's object slots, which the global allocation does not observe; "
+                                        "set false for global")]
         return []
 
 

@@ -27,6 +27,7 @@ from tihdp.allocation import (
     task_allocation_obs,
     team_reward,
 )
+from tihdp.allocation.evidence import WeightEvidence
 from tihdp.config.schema import TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
@@ -85,6 +86,9 @@ class Hierarchy:
         """Control steps since each env's episode began (:meth:`select` counts them)."""
         self.held: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
         """pi_hi's last decision per robot: its action (B, N, A) long and the K objects it observed (ids, mask)."""
+        self.evidence = (WeightEvidence(b, m, method.evidence_contact, method.evidence_still_speed,
+                                        method.evidence_steps) if method.weight_evidence else None)
+        """``method.weight_evidence``: each disc's response to pushing so far (o_hi's extra object features)."""
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
         """Forget the given envs' last commands, priorities and targets (all when None)."""
@@ -96,6 +100,8 @@ class Hierarchy:
         self.has_target = self.has_target & keep
         self.steps = torch.where(keep[:, 0], self.steps, 0)
         self.selector.reset(None if env_ids is None else torch.as_tensor(env_ids).long())
+        if self.evidence is not None:
+            self.evidence.reset(None if env_ids is None else torch.as_tensor(env_ids).long())
 
     def deciding(self) -> torch.Tensor:
         """The envs whose pi_hi decides at this step: on an episode's first step and every ``method.hi_interval``
@@ -113,7 +119,8 @@ class Hierarchy:
 
     def observe_hi(self, state: TransportState) -> TensorDict:
         """pi_hi's actor and critic inputs (keeps the K nearest ids for :meth:`select`)."""
-        o_hi, self.ids, self.mask = task_allocation_obs(state, self.last, self.k, self.j)
+        extra = None if self.evidence is None else self.evidence.features()
+        o_hi, self.ids, self.mask = task_allocation_obs(state, self.last, self.k, self.j, extra)
         if self.method.allocation == "global":
             o_hi = global_obs(state, self.last)
         critic = torch.cat([o_hi, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
@@ -123,7 +130,8 @@ class Hierarchy:
     def select(self, state: TransportState, hi_actions: torch.Tensor | None,
                decide: torch.Tensor | None = None) -> None:
         """Turn pi_hi's actions (B * N, A) into l* through the method's selector (eqs 2-6 for TIHDP) and count the
-        step.
+        step (once per control step, so with ``method.weight_evidence`` it also counts ``state``, reached under
+        the last commands, into the evidence that the next :meth:`observe_hi` reads).
 
         Args:
             state: The state the actions were taken in (:meth:`observe_hi` of it came first).
@@ -132,6 +140,8 @@ class Hierarchy:
             decide: (B,) bool, the envs whose robots take ``hi_actions`` now (None: every env). The others keep
                 their last decision: its action and the K objects it was taken on, less those delivered since.
         """
+        if self.evidence is not None:
+            self.evidence.update(state, self.last)
         if isinstance(self.selector, TeamSelector):
             self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, hi_actions)
             self.steps = self.steps + 1
