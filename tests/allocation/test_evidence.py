@@ -27,11 +27,16 @@ def cmd(*c) -> torch.Tensor:
     return torch.tensor([list(c)])
 
 
-def test_driving_into_needs_a_forward_command_contact_range_and_the_disc_ahead():
-    # robot 0 at the origin facing +x; disc 0 0.4 m ahead, disc 1 0.4 m to its left, disc 2 0.6 m ahead
-    s = make_state([[0, 0, 0]], [[0.4, 0], [0, 0.4], [0.6, 0]])
-    assert robots_driving_into(s, cmd(FORWARD), 0.45).tolist() == [[[True, False, False]]]
-    for other in (BACK, TURN, STOP):
+def test_driving_into_needs_a_move_towards_the_disc_within_contact_range():
+    # robot 0 at the origin facing +x; disc 0 0.4 m ahead, disc 1 0.4 m to its left, disc 2 0.6 m ahead,
+    # disc 3 0.4 m behind
+    s = make_state([[0, 0, 0]], [[0.4, 0], [0, 0.4], [0.6, 0], [-0.4, 0]])
+    assert robots_driving_into(s, cmd(FORWARD), 0.45).tolist() == [[[True, False, False, False]]]
+    # backing up pushes with the rear: the disc behind
+    assert robots_driving_into(s, cmd(BACK), 0.45).tolist() == [[[False, False, False, True]]]
+    assert robots_driving_into(s, cmd(COMMAND_NAMES.index("backward/right")), 0.45)[0, 0].tolist() == [
+        False, False, False, True]
+    for other in (TURN, STOP):
         assert not robots_driving_into(s, cmd(other), 0.45).any()
     # forward/left and forward/right move forward too; 40 degrees off the heading is still ahead, 50 is not
     assert robots_driving_into(s, cmd(COMMAND_NAMES.index("forward/left")), 0.45)[0, 0, 0]
@@ -110,8 +115,9 @@ def test_the_global_allocation_refuses_weight_evidence():
         check_rules(method, "method")
 
 
-def _push_evidence(physics, mass: float, num_robots: int, seconds: float = 4.0) -> list[float]:
-    """Evidence of a disc of ``mass`` kg after ``num_robots`` pushed it straight (tihdp.sim.calibration's formation)."""
+def _push_evidence(physics, mass: float, num_robots: int, seconds: float = 4.0, rear: bool = False) -> list[float]:
+    """Evidence of a disc of ``mass`` kg after ``num_robots`` pushed it straight (tihdp.sim.calibration's formation),
+    with their fronts, or backing into it with their rears (``rear``: the formation turned round)."""
     from tihdp.sim.task import TransportEnv
 
     task = TaskConfig(name="evidence", num_robots=num_robots, objects=ObjectCounts(1, 0, 0),
@@ -122,9 +128,11 @@ def _push_evidence(physics, mass: float, num_robots: int, seconds: float = 4.0) 
     ev = WeightEvidence(1, 1, method.evidence_contact, method.evidence_still_speed, method.evidence_steps)
     try:
         env.reset(seed=0)
-        env.set_layout(push_formation(num_robots, physics.disc.radius, 0.3)[None], np.zeros((1, 1, 2)),
-                       np.full((1, 1, 2), 100.0))
-        commands = torch.full((1, num_robots), FORWARD, dtype=torch.long)
+        poses = push_formation(num_robots, physics.disc.radius, 0.3)
+        if rear:
+            poses[:, 2] += math.pi
+        env.set_layout(poses[None], np.zeros((1, 1, 2)), np.full((1, 1, 2), 100.0))
+        commands = torch.full((1, num_robots), BACK if rear else FORWARD, dtype=torch.long)
         for _ in range(round(seconds * physics.control_freq)):
             env.step(commands)
             ev.update(env.transport_state(), commands)
@@ -133,6 +141,7 @@ def _push_evidence(physics, mass: float, num_robots: int, seconds: float = 4.0) 
         env.close()
 
 
+@pytest.mark.parametrize("rear", [False, True], ids=["front", "rear"])
 @pytest.mark.parametrize("weight, robots, still_under_one, still_under_two", [
     ("light", 1, False, False),
     ("medium", 1, True, False),
@@ -140,8 +149,8 @@ def _push_evidence(physics, mass: float, num_robots: int, seconds: float = 4.0) 
     ("heavy", 2, False, True),
 ])
 def test_pushes_in_the_physics_tell_the_classes_apart(physics, paper_task, weight, robots, still_under_one,
-                                                      still_under_two):
-    one, two = _push_evidence(physics, getattr(paper_task.mass, weight), robots)
+                                                      still_under_two, rear):
+    one, two = _push_evidence(physics, getattr(paper_task.mass, weight), robots, rear=rear)
     # "still": counted in at least the steps that saturate the feature; "moving": in at most a quarter of them
     assert (one == 1.0) is still_under_one and (one <= 0.25 or still_under_one)
     assert (two == 1.0) is still_under_two and (two <= 0.25 or still_under_two)

@@ -7,9 +7,11 @@ still under one and moves under two, a heavy one stands still under any team, so
 once the robots have tried; o_hi's slots are ordered by distance, so an LSTM would have to follow each disc through
 the reordering to remember the same.
 
-Everything is measured, as a motion-capture setup measures it: a robot *drives into* a disc when its last command
-moves forward, the disc's centre lies within ``contact`` metres of the robot's and within 45 degrees of its heading;
-a disc *stands still* when its planar speed is below ``still_speed``. The masses are read nowhere here. Plain
+Everything is measured, as a motion-capture setup measures it: a robot *drives into* a disc when the disc's centre
+lies within ``contact`` metres of the robot's and within 45 degrees of the way its last command moves it: of its
+heading for a forward command, of the reverse for a backward one (a differential-drive robot pushes with its rear as
+well; trained pi_lo's do, docs/results.md item 42); a disc *stands still* when its planar speed is below
+``still_speed``. The masses are read nowhere here. Plain
 batched torch, no simulator import.
 """
 
@@ -23,13 +25,16 @@ from tihdp.control.commands import MOVES, NUM_COMMANDS, TURNS
 
 EVIDENCE_DIM = 2
 """Features per object slot: still under one robot, still under two or more."""
-_FORWARD = torch.tensor([c // len(TURNS) == MOVES.index("forward") for c in range(NUM_COMMANDS)])
+_MOVE_SIGN = torch.tensor([{"forward": 1.0, "backward": -1.0}.get(MOVES[c // len(TURNS)], 0.0)
+                           for c in range(NUM_COMMANDS)])
+"""+1 for the commands that move the robot forward, -1 backward, 0 for those that only turn or stop."""
 _COS_CONE = math.cos(math.radians(45.0))
 
 
 def robots_driving_into(state, last_command: torch.Tensor, contact: float) -> torch.Tensor:
-    """Which robot drives into which disc: last command forward, disc centre within ``contact`` m and within 45
-    degrees of the heading.
+    """Which robot drives into which disc: disc centre within ``contact`` m and within 45 degrees of the direction
+    the last command moves the robot (its heading when forward, the reverse when backward; never when it only turns
+    or stops).
 
     Args:
         state: A :class:`~tihdp.sim.state.TransportState`.
@@ -43,8 +48,8 @@ def robots_driving_into(state, last_command: torch.Tensor, contact: float) -> to
     dist = rel.norm(dim=-1)
     yaw = state.robot_pose[..., 2].unsqueeze(-1)
     ahead = rel[..., 0] * torch.cos(yaw) + rel[..., 1] * torch.sin(yaw)  # along the heading
-    forward = _FORWARD.to(last_command.device)[last_command.long()].unsqueeze(-1)
-    return forward & (dist < contact) & (ahead > _COS_CONE * dist)
+    sign = _MOVE_SIGN.to(last_command.device)[last_command.long()].unsqueeze(-1)  # (B, N, 1)
+    return (sign != 0) & (dist < contact) & (sign * ahead > _COS_CONE * dist)
 
 
 class WeightEvidence:
