@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from tihdp.control.commands import COMMAND_NAMES
-from tihdp.logs import read_episodes
+from tihdp.logs import read_episodes, recorded_episodes_file
 
 FORWARD = COMMAND_NAMES.index("forward/none")
 
@@ -95,10 +95,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.from_step < 0:
         raise SystemExit(f"error: --from-step: must be >= 0 (got {args.from_step})")
-    files = [run / "episodes.mcap" if run.is_dir() else run for run in args.runs]
-    for f in files:
-        if not f.exists():
-            raise SystemExit(f"error: {f}: not found (the folder of a tihdp-eval run with record=<episodes>)")
+    try:
+        files = [recorded_episodes_file(run) for run in args.runs]
+    except FileNotFoundError as err:
+        raise SystemExit(f"error: {err}") from None
     print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
           "| their lateral separation (m) | their commands straight forward | its speed to goal (m/s) "
           "| medium displacement (m) | steps with no light disc left | their l* heavy | their >= 2 on the medium |")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tihdp.logs import read_episodes
+from tihdp.logs import read_episodes, recorded_episodes_file
 
 
 def summarise(path: Path) -> dict[str, float]:
@@ -43,9 +43,10 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     for run in args.runs:
-        mcap = run / "episodes.mcap" if run.is_dir() else run
-        if not mcap.exists():
-            raise SystemExit(f"error: {mcap}: not found (the folder of a tihdp-eval run with record=<episodes>)")
+        try:
+            mcap = recorded_episodes_file(run)
+        except FileNotFoundError as err:
+            raise SystemExit(f"error: {err}") from None
         rows.append((run, summarise(mcap)))
     print("| run | p(alpha = 1) | p(beta = 1) | steps with an answered request | answered by another robot |")
     print("|---|---|---|---|---|")

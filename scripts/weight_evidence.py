@@ -24,7 +24,7 @@ import torch
 
 from tihdp.allocation.evidence import WeightEvidence
 from tihdp.config.schema import MethodConfig
-from tihdp.logs import read_episodes
+from tihdp.logs import read_episodes, recorded_episodes_file
 from tihdp.sim.state import TransportState
 
 
@@ -87,10 +87,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.contact <= 0 or args.still_speed <= 0 or args.steps < 1:
         raise SystemExit("error: need --contact > 0, --still-speed > 0 and --steps >= 1")
-    files = [run / "episodes.mcap" if run.is_dir() else run for run in args.runs]
-    for f in files:
-        if not f.exists():
-            raise SystemExit(f"error: {f}: not found (the folder of a tihdp-eval run with record=<episodes>)")
+    try:
+        files = [recorded_episodes_file(run) for run in args.runs]
+    except FileNotFoundError as err:
+        raise SystemExit(f"error: {err}") from None
     print("| run | medium filled, 1 robot | medium filled, 2+ | heavy filled, 1 robot | heavy filled, 2+ "
           "| next to a medium or heavy disc: pushing with the rear | no light disc left: l* heavy before heavy's 2+ "
           "filled | after | share of those robot-steps after |")

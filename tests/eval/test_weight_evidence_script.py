@@ -55,3 +55,13 @@ def test_a_moving_disc_fills_nothing_and_turning_pushes_nothing(monkeypatch, loa
     s = mod.summarise(Path("x.mcap"), contact=0.45, still_speed=0.02, steps=10)
     assert (s["medium_one"], s["medium_two"], s["heavy_one"], s["heavy_two"]) == (0.0, 0.0, 0.0, 0.0)
     assert np.isnan(s["heavy_after"]) and s["after_steps"] == 0.0
+
+
+@pytest.mark.parametrize("script", ["weight_evidence", "medium_pushing"])
+def test_a_folder_without_records_is_one_line(script, tmp_path, load_script, monkeypatch):
+    mod = load_script(script)
+    monkeypatch.setattr("sys.argv", [f"{script}.py", str(tmp_path)])
+    with pytest.raises(SystemExit) as stop:
+        mod.main()
+    assert str(stop.value) == (f"error: {tmp_path / 'episodes.mcap'}: not found (the folder of a tihdp-eval run "
+                               "with record=<episodes>)")

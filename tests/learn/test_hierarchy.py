@@ -86,41 +86,28 @@ def test_sampled_actions_follow_each_episode_seed_alone(actions, tmp_path):
     assert not torch.equal(pair, deterministic)
 
 
-def test_partner_target_widens_o_lo_in_training_and_in_the_loaded_policy(tmp_path):
+@pytest.mark.parametrize("option, group, extra", [
+    ("partner_target", "lo_actor", 1),  # o_lo + 1: the nearest robot pursues the same l*
+    ("weight_evidence", "hi_actor", 2 * 3),  # o_hi + 2 per object slot, K = 3
+])
+def test_observation_options_widen_training_and_the_loaded_policy(option, group, extra, tmp_path):
     from dataclasses import replace
 
     from tihdp.control.observation import OBS_LO_DIM
 
     torch.manual_seed(0)
     task = load_task("paper_2L1M1H_3R", episode_length=6)
+    assert task.num_nearest_objects == 3
     cfg = small_cfg(task, "tihdp")
-    cfg.method = replace(cfg.method, partner_target=True)
+    cfg.method = replace(cfg.method, **{option: True})
     runner, env = make_runner(task, "tihdp", str(tmp_path), cfg=cfg)
     runner.learn(1, progress=lambda line: None)
-    assert runner.henv.observe_lo()["lo_actor"].shape == (6, OBS_LO_DIM + 1)
+    plain = {"lo_actor": OBS_LO_DIM, "hi_actor": task_allocation_obs_dim(3, task.num_nearest_robots)}[group]
+    h = runner.henv
+    assert (h.observe_lo() if group == "lo_actor" else h.observe_hi())[group].shape == (6, plain + extra)
     policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs=2)
-    assert policy.hierarchy.method.partner_target
-    policy.reset()
-    assert policy.act(env.reset()).shape == (2, 3)
-    env.close()
-
-
-def test_weight_evidence_widens_o_hi_in_training_and_in_the_loaded_policy(tmp_path):
-    from dataclasses import replace
-
-    from tihdp.allocation.evidence import EVIDENCE_DIM
-
-    torch.manual_seed(0)
-    task = load_task("paper_2L1M1H_3R", episode_length=6)
-    cfg = small_cfg(task, "tihdp")
-    cfg.method = replace(cfg.method, weight_evidence=True)
-    runner, env = make_runner(task, "tihdp", str(tmp_path), cfg=cfg)
-    runner.learn(1, progress=lambda line: None)
-    k, j = task.num_nearest_objects, task.num_nearest_robots
-    assert runner.henv.observe_hi()["hi_actor"].shape == (6, task_allocation_obs_dim(k, j, EVIDENCE_DIM))
-    assert runner.henv.evidence is not None and runner.henv.evidence.count.shape == (2, 4, EVIDENCE_DIM)
-    policy = HierarchicalPolicy.from_checkpoint(tmp_path / "model_1.pt", task, num_envs=2)
-    assert policy.hierarchy.evidence is not None
+    assert getattr(policy.hierarchy.method, option)
+    assert (policy.hierarchy.evidence is not None) == (option == "weight_evidence")
     policy.reset()
     assert policy.act(env.reset()).shape == (2, 3)
     env.close()

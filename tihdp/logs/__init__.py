@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from tihdp.logs.episode_reader import EpisodeData, list_episodes, read_episode, read_episodes
+from tihdp.logs.episode_reader import EpisodeData, list_episodes, read_episode, read_episodes, recorded_episodes_file
 from tihdp.logs.episodes import EpisodeRecorder
 from tihdp.logs.foxglove import foxglove_schema_problems
 from tihdp.logs.jsonable import to_jsonable
@@ -42,6 +42,7 @@ __all__ = [
     "read_config",
     "read_episode",
     "read_episodes",
+    "recorded_episodes_file",
     "read_messages",
     "read_metadata",
     "read_scalars",

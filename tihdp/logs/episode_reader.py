@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -87,6 +88,19 @@ class EpisodeData:
             return float(self.meta[key])
         except (KeyError, ValueError):
             return default
+
+
+def recorded_episodes_file(run: str | os.PathLike[str]) -> Path:
+    """The ``episodes.mcap`` of an eval run folder (``run`` itself when it is a file).
+
+    Raises:
+        FileNotFoundError: One line naming the missing file, for a folder recorded without ``record=``.
+    """
+    run = Path(run)
+    path = run / "episodes.mcap" if run.is_dir() else run
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: not found (the folder of a tihdp-eval run with record=<episodes>)")
+    return path
 
 
 def list_episodes(path: str | os.PathLike[str]) -> list[int]:
