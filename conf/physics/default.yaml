@@ -1,4 +1,4 @@
-# Physics shared by every scenario. Fields and allowed values: tihdp/config/schema.py (PhysicsConfig).
+# Physics shared by every scenario. Fields and allowed values: tihdp/config/physics_schema.py (PhysicsConfig).
 # The ManiSkill task and the fast vectorized env both build their scenes from these values.
 control_freq: 10             # Hz, command rate (paper: 10 Hz)
 sim_substeps: 5              # PhysX steps per control step (sim_freq = 50 Hz)

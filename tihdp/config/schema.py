@@ -12,13 +12,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from tihdp.config.fields import _f
+from tihdp.config.physics_schema import (  # noqa: F401  re-exported: the physics group's schemas live there
+    DiscConfig,
+    FrictionConfig,
+    PhysicsConfig,
+    RobotConfig,
+    SolverConfig,
+)
 from tihdp.config.validate import ConfigError
-
-
-def _f(default: Any, doc: str, **rules: Any) -> Any:
-    """A dataclass field with a default, a one-line description and range rules (``gt``, ``ge``, ``choices``)."""
-    return field(default=default, metadata={"doc": doc, **rules})
-
 
 PROGRESS_VELOCITIES = ("end_of_step", "step_mean")
 """How eq (1) reads z_dot at a control step: the objects' velocity at the end of the step (PhysX), or their mean
@@ -142,63 +144,6 @@ class TaskConfig:
         if sum(mix.share for mix in self.mixture) >= 1.0:
             errors.append(("mixture", "the shares must sum to less than 1: the scenario itself keeps the rest"))
         return errors
-
-
-@dataclass
-class DiscConfig:
-    """Shape of every object: all objects are identical discs (paper Sec. V-C); only the mass differs."""
-
-    radius: float = _f(0.25, "m", gt=0.0)
-    height: float = _f(0.12, "m", gt=0.0)
-
-
-@dataclass
-class FrictionConfig:
-    """One material for every contact (ground, chassis, discs)."""
-
-    static: float = _f(0.5, "static friction coefficient", ge=0.0)
-    dynamic: float = _f(0.5, "dynamic friction coefficient", ge=0.0)
-    restitution: float = _f(0.0, "restitution", ge=0.0)
-
-
-@dataclass
-class RobotConfig:
-    """TurtleBot3 Waffle Pi limits (ROBOTIS) and the base drive that realises them."""
-
-    max_linear_velocity: float = _f(0.26, "m/s, the speed of 'forward' / 'backward'", gt=0.0)
-    max_angular_velocity: float = _f(1.82, "rad/s, the yaw rate of 'left' / 'right'", gt=0.0)
-    drive_damping: float = _f(1000.0, "N s/m, velocity-drive gain of the x/y base joints", gt=0.0)
-    drive_force_limit: float = _f(20.0, "N, force limit of each x/y base joint (sets the weight classes)", gt=0.0)
-    turn_damping: float = _f(100.0, "N m s/rad, velocity-drive gain of the yaw joint", gt=0.0)
-    turn_torque_limit: float = _f(1.0, "N m, torque limit of the yaw joint", gt=0.0)
-
-
-@dataclass
-class SolverConfig:
-    """PhysX solver settings, applied identically by the ManiSkill task and the fast vectorized env."""
-
-    position_iterations: int = _f(15, "PhysX solver position iterations", ge=1)
-    velocity_iterations: int = _f(1, "PhysX solver velocity iterations", ge=0)
-    contact_offset: float = _f(0.02, "m", gt=0.0)
-    enhanced_determinism: bool = _f(False, "PhysX enhanced determinism")
-
-
-@dataclass
-class PhysicsConfig:
-    """Simulation settings shared by every scenario (the Hydra group ``physics``)."""
-
-    control_freq: int = _f(10, "Hz, policy / command rate (paper: 10 Hz)", ge=1)
-    sim_substeps: int = _f(5, "PhysX steps per control step; sim_freq = control_freq * sim_substeps", ge=1)
-    gravity: float = _f(9.81, "m/s^2", gt=0.0)
-    disc: DiscConfig = field(default_factory=DiscConfig)
-    friction: FrictionConfig = field(default_factory=FrictionConfig)
-    robot: RobotConfig = field(default_factory=RobotConfig)
-    solver: SolverConfig = field(default_factory=SolverConfig)
-
-    @property
-    def sim_freq(self) -> int:
-        """PhysX step rate in Hz."""
-        return self.control_freq * self.sim_substeps
 
 
 @dataclass
