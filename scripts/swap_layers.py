@@ -15,7 +15,9 @@ controllers, and one markdown row prints each one's mean TCR / FTCR:
   does not know which discs need two);
 - **oracle / scripted**: the scripted team (``tihdp-eval policy=scripted_team``).
 
-Both layers act deterministically (each one's most likely action), as in tihdp-eval. The oracle reads weights that
+Every checkpoint runs under the physics it was trained with (its saved config; every shipped policy was trained
+with ``conf/physics/default.yaml``). Both layers act deterministically (each one's most likely action), as in
+tihdp-eval. The oracle reads weights that
 no policy of the paper observes, so its rows bound what better allocation or better control could give; they are
 diagnostics, not methods.
 
@@ -149,11 +151,13 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
     """The controllers' summaries (all four unless ``controllers`` names (allocation, control) pairs) on
     ``episodes`` seeded episodes of one scenario."""
     overrides = {} if episode_length is None else dict(episode_length=episode_length)
-    task, physics = load_task(task_name, **overrides), load_physics()
+    task = load_task(task_name, **overrides)
     path = find_checkpoint(checkpoint, "checkpoint")
+    num_envs = min(num_envs, episodes)
+    # the physics the checkpoint was trained with (the shipped ones: conf/physics/default.yaml)
+    physics = HierarchicalPolicy.from_checkpoint(path, task, num_envs).trained_physics or load_physics()
     rows = []
-    env = TransportVecEnv(task, physics, num_envs=min(num_envs, episodes), num_workers=workers, autoreset=False,
-                          isolate=True)
+    env = TransportVecEnv(task, physics, num_envs=num_envs, num_workers=workers, autoreset=False, isolate=True)
     try:
         for allocation, control in controllers or PAIRS:
             policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)

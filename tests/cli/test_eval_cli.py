@@ -93,23 +93,34 @@ def test_bad_input_with_the_run_dir_at_the_cwd_keeps_the_cwd(tmp_path):
     assert work.is_dir() and list(work.iterdir()) == []
 
 
-def test_a_policy_trained_under_the_teams_targets_gets_a_note(tmp_path):
-    """A checkpoint trained with ``algo.targets=oracle`` evaluates, with a one-line note that its pi_hi never
-    learned; any other checkpoint gets none."""
+def test_checkpoints_trained_otherwise_get_a_note(tmp_path):
+    """A checkpoint trained with ``algo.targets=oracle`` evaluates with a one-line note that its pi_hi never
+    learned; one trained under other physics with a note naming each field that differs (none once the eval uses
+    the same physics); the shipped checkpoint as it is gets neither."""
     import torch
 
     from tihdp import pretrained
 
     state = torch.load(pretrained.resolve("pretrained/tihdp/seed0", "checkpoint"), map_location="cpu",
                        weights_only=False)
-    plain, oracle = tmp_path / "plain.pt", tmp_path / "oracle.pt"
+    plain, oracle, stiff = tmp_path / "plain.pt", tmp_path / "oracle.pt", tmp_path / "stiff.pt"
     torch.save(state, plain)
     state["config"]["algo"]["targets"] = "oracle"
     torch.save(state, oracle)
+    state["config"]["algo"]["targets"] = "policy"
+    state["config"]["physics"]["robot"]["turn_torque_limit"] = 2.87
+    torch.save(state, stiff)
     args = ["task=paper_2L1M1H_3R", "task.episode_length=5", "episodes=1", "num_workers=1"]
     r = run([f"checkpoint={oracle}", *args], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "was trained with algo.targets=oracle, so its pi_hi never learned" in r.stderr
+    assert "other physics" not in r.stderr
+    r = run([f"checkpoint={stiff}", *args], tmp_path)
+    assert r.returncode == 0, r.stderr
+    notes = [line for line in r.stderr.splitlines() if "other physics" in line]
+    assert len(notes) == 1 and notes[0].endswith("physics.robot.turn_torque_limit: 1.0 (trained with 2.87)"), r.stderr
+    r = run([f"checkpoint={stiff}", "physics.robot.turn_torque_limit=2.87", *args], tmp_path)
+    assert r.returncode == 0 and "other physics" not in r.stderr, r.stderr
     r = run([f"checkpoint={plain}", *args], tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "algo.targets" not in r.stderr
+    assert "algo.targets" not in r.stderr and "other physics" not in r.stderr

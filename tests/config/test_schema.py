@@ -117,3 +117,16 @@ def test_load_algo_errors_name_the_field():
         load_algo(**{"hi.ppo.clip_param": 0.0})
     with pytest.raises(ConfigError, match="unknown algo config 'fast'; shipped: mappo"):
         load_algo("fast")
+
+
+def test_physics_differences_name_every_differing_field_in_schema_order():
+    from tihdp.config.schema import physics_differences
+
+    shipped = load_physics()
+    assert physics_differences(shipped, load_physics()) == []
+    other = load_physics(sim_substeps=4, **{"robot.turn_torque_limit": 2.87, "friction.static": 0.6})
+    assert physics_differences(shipped, other) == [
+        "physics.sim_substeps: 4 (trained with 5)",
+        "physics.friction.static: 0.6 (trained with 0.5)",
+        "physics.robot.turn_torque_limit: 2.87 (trained with 1.0)",
+    ]

@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tihdp.cli.common import ProgressLine, one_line_errors, top_level, write_json
-from tihdp.config.schema import POLICIES, EvalConfig, PhysicsConfig, TaskConfig, saved_targets
+from tihdp.config.schema import POLICIES, EvalConfig, PhysicsConfig, TaskConfig, physics_differences, saved_targets
 from tihdp.config.store import register_configs
 from tihdp.config.validate import ConfigError, check_rules, to_typed
 from tihdp.paths import config_dir
@@ -85,6 +85,11 @@ def _main(cfg: DictConfig) -> dict:
                                                     checkpoint=str(run.checkpoint)))
             print(f"task={run.task.name} checkpoint={run.checkpoint}: unsupported ({err})")
             return {"status": "unsupported"}
+        trained = controller.trained_physics
+        differences = [] if trained is None else physics_differences(trained, run.physics)
+        if differences:
+            print(f"note: evaluating {path} under other physics than it was trained with: "
+                  f"{'; '.join(differences)}", file=sys.stderr)
         if saved_targets(controller.train_config) == "oracle":
             print(f"note: {path} was trained with algo.targets=oracle, so its pi_hi never learned; "
                   f"scripts/swap_layers.py evaluates its pi_lo with the scripted team's targets", file=sys.stderr)

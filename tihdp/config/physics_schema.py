@@ -63,3 +63,22 @@ class PhysicsConfig:
     def sim_freq(self) -> int:
         """PhysX step rate in Hz."""
         return self.control_freq * self.sim_substeps
+
+
+def physics_differences(trained: PhysicsConfig, used: PhysicsConfig) -> list[str]:
+    """``"<field>: <used> (trained with <trained>)"`` for every physics field in which ``used`` differs from
+    ``trained``, in schema order; empty when they are equal."""
+    from dataclasses import fields, is_dataclass
+
+    out = []
+
+    def walk(a, b, prefix):
+        for f in fields(a):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if is_dataclass(x):
+                walk(x, y, f"{prefix}{f.name}.")
+            elif x != y:
+                out.append(f"{prefix}{f.name}: {y} (trained with {x})")
+
+    walk(trained, used, "physics.")
+    return out

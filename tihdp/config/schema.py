@@ -19,6 +19,7 @@ from tihdp.config.physics_schema import (  # noqa: F401  re-exported: the physic
     PhysicsConfig,
     RobotConfig,
     SolverConfig,
+    physics_differences,
 )
 from tihdp.config.validate import ConfigError
 

@@ -19,8 +19,16 @@ from pathlib import Path
 import torch
 from rsl_rl.utils import resolve_callable
 
-from tihdp.config.schema import EVAL_ACTIONS, LayerConfig, MethodConfig, NetworkConfig, PPOConfig, TaskConfig
-from tihdp.config.validate import ConfigError
+from tihdp.config.schema import (
+    EVAL_ACTIONS,
+    LayerConfig,
+    MethodConfig,
+    NetworkConfig,
+    PhysicsConfig,
+    PPOConfig,
+    TaskConfig,
+)
+from tihdp.config.validate import ConfigError, to_typed
 from tihdp.learn.distributions import CategoricalDistribution
 from tihdp.learn.hierarchy import Hierarchy, hi_action_dim, hi_num_choices
 from tihdp.learn.models import model_cfgs
@@ -83,6 +91,12 @@ class HierarchicalPolicy:
         actor_lo = _actor(hierarchy.observe_lo(dummy), "lo", 1, _layer(cfg["algo"]["lo"]), "categorical", 9,
                           ckpt["lo"]["actor_state_dict"])
         return cls(hierarchy, actor_hi, actor_lo, cfg, actions)
+
+    @property
+    def trained_physics(self) -> PhysicsConfig | None:
+        """The physics the checkpoint was trained with (``None`` if its config does not hold them)."""
+        node = self.train_config.get("physics")
+        return None if node is None else to_typed(node, PhysicsConfig, "physics")
 
     def reset(self, env_ids=None, seeds=None) -> None:
         """Forget the given envs' priorities, last commands and LSTM state; reseed their sampling streams with
