@@ -8,7 +8,10 @@ per folder. Allocation: the share of robot-steps whose target l* is a light, med
 steps in which at least two robots target the same medium disc. Pushing: the steps in which at least two robots
 target a medium disc and are in contact range of it (centre distance below ``--contact``, 0.45 m: disc radius 0.25
 m, half a chassis 0.14-0.15 m, 0.05 m of slack), their median lateral separation across the disc-to-goal line, the
-share of their commands that drive straight forward, and the disc's mean speed towards its goal in those steps (two
+share of their commands that drive straight into the disc (forward/none with the disc ahead, or backward/none with
+it behind: a policy may push with its rear), the share of them that head within 11.25° of a world axis (a quarter
+if their headings were uniform; docs/physics.md: contact forces turn a robot that pushes a disc it cannot move
+towards a world axis), and the disc's mean speed towards its goal in those steps (two
 robots abreast, driving straight, move a 7 kg disc at about 0.23 m/s: docs/physics.md). Medium displacement is the
 mean over episodes of how far the medium disc ended from its start. Once every light disc is delivered only the
 medium and heavy discs are left to choose from: the share of steps in that phase, and the share of its robot-steps
@@ -27,6 +30,20 @@ from tihdp.control.commands import COMMAND_NAMES
 from tihdp.logs import read_episodes, recorded_episodes_file
 
 FORWARD = COMMAND_NAMES.index("forward/none")
+BACKWARD = COMMAND_NAMES.index("backward/none")
+
+
+def straight_into(command: np.ndarray, yaw: np.ndarray, to_disc: np.ndarray) -> np.ndarray:
+    """Whether each command drives straight into the disc: forward/none with the disc ahead of the robot, or
+    backward/none with it behind. ``command``, ``yaw`` Shape: (R,); ``to_disc`` (robot to disc centre) Shape: (R, 2)."""
+    ahead = np.cos(yaw) * to_disc[:, 0] + np.sin(yaw) * to_disc[:, 1] > 0
+    return ((command == FORWARD) & ahead) | ((command == BACKWARD) & ~ahead)
+
+
+def near_axis(yaw: np.ndarray, within_deg: float = 11.25) -> np.ndarray:
+    """Whether each heading lies within ``within_deg`` of a world axis (0, 90, 180 or 270 degrees)."""
+    off = np.degrees(np.asarray(yaw)) % 90.0
+    return np.minimum(off, 90.0 - off) < within_deg
 
 
 def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float]:
@@ -34,18 +51,19 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     displacement is over the whole episode)."""
     by_class = np.zeros(3)
     steps = shared = late_steps = late_heavy = late_targeted = late_open = late_pairs = 0
-    lateral, speed, straight, displacement = [], [], [], []
+    lateral, speed, straight, axis, displacement = [], [], [], [], []
     for ep in read_episodes(path):
         cls = np.asarray(ep.object_class)
         medium = np.nonzero(cls == 1)[0]
         target = np.asarray(ep.target)[:-1]  # (T, N), -1 where none
         command = np.asarray(ep.command)[:-1]
-        pos = np.asarray(ep.robot_pose)[:-1, :, :2]
+        pose = np.asarray(ep.robot_pose)[:-1]
+        pos, yaw = pose[..., :2], pose[..., 2]
         obj, goal = np.asarray(ep.object_pos), np.asarray(ep.goal_pos)
         control_freq = float(ep.meta["control_freq"])  # Hz, one recorded row per control step
         for m in medium:
             displacement.append(float(np.linalg.norm(obj[-1, m] - obj[0, m])))
-        target, command, pos = target[from_step:], command[from_step:], pos[from_step:]
+        target, command, pos, yaw = target[from_step:], command[from_step:], pos[from_step:], yaw[from_step:]
         obj, goal = obj[from_step:], goal[from_step:]
         delivered = np.asarray(ep.delivered)[:-1][from_step:]  # (T, M)
         late = delivered[:, cls == 0].all(1)  # (T,): no light disc left to deliver
@@ -71,7 +89,8 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
                 d = pos[t, i] - pos[t, j]
                 lateral.append(abs(d[0] * u[t, 1] - d[1] * u[t, 0]))
                 speed.append(float(v[t] @ u[t]))
-                straight.extend(command[t, at[t]] == FORWARD)
+                straight.extend(straight_into(command[t, at[t]], yaw[t, at[t]], obj[t, m] - pos[t, at[t]]))
+                axis.extend(near_axis(yaw[t, at[t]]))
     if not steps:
         raise SystemExit(f"error: {path}: no recorded steps (run tihdp-eval with record=<episodes>; episodes longer "
                          f"than --from-step={from_step})")
@@ -80,6 +99,7 @@ def summarise(path: Path, contact: float, from_step: int = 0) -> dict[str, float
     return {"light": share[0], "medium": share[1], "heavy": share[2], "shared": shared / steps,
             "pair_steps": len(speed) / steps, "lateral": float(np.median(lateral)) if lateral else nan,
             "straight": float(np.mean(straight)) if straight else nan,
+            "axis": float(np.mean(axis)) if axis else nan,
             "speed": float(np.mean(speed)) if speed else nan,
             "displacement": float(np.mean(displacement)) if displacement else nan,
             "late": late_steps / steps, "late_heavy": late_heavy / late_targeted if late_targeted else nan,
@@ -100,13 +120,15 @@ def main() -> None:
     except FileNotFoundError as err:
         raise SystemExit(f"error: {err}") from None
     print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
-          "| their lateral separation (m) | their commands straight forward | its speed to goal (m/s) "
+          "| their lateral separation (m) | their commands straight into it | their headings near a world axis "
+          "| its speed to goal (m/s) "
           "| medium displacement (m) | steps with no light disc left | their l* heavy | their >= 2 on the medium |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for run, f in zip(args.runs, files, strict=True):
         s = summarise(f, args.contact, args.from_step)
         print(f"| {run} | {s['light']:.2f} | {s['medium']:.2f} | {s['heavy']:.2f} | {s['shared']:.2f} "
-              f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['speed']:.3f} "
+              f"| {s['pair_steps']:.2f} | {s['lateral']:.2f} | {s['straight']:.2f} | {s['axis']:.2f} "
+              f"| {s['speed']:.3f} "
               f"| {s['displacement']:.2f} | {s['late']:.2f} | {s['late_heavy']:.2f} | {s['late_pairs']:.2f} |")
 
 

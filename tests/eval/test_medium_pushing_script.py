@@ -36,6 +36,17 @@ def test_two_abreast_pushers_are_measured(monkeypatch, load_script):
     assert s["straight"] == pytest.approx(5 / 20)  # 5 straight commands among 2 robots x 10 steps
     assert s["speed"] == pytest.approx(0.2)
     assert s["displacement"] == pytest.approx(0.2)
+    assert s["axis"] == 1.0  # both pushers head along +x
+    ep.robot_pose[:5, 0, 2] = np.radians(80.0)  # 10 degrees off the y axis: near it
+    ep.robot_pose[5:, 0, 2] = np.radians(-30.0)  # 30 degrees off the x axis: not near one
+    assert mod.summarise(Path("x.mcap"), contact=0.45)["axis"] == pytest.approx(15 / 20)
+    ep.robot_pose[:, 0, 2] = 0.0
+    ep.command[:5, 1] = mod.BACKWARD  # robot 1 reverses away from the disc ahead of it: not into it
+    assert mod.summarise(Path("x.mcap"), contact=0.45)["straight"] == pytest.approx(5 / 20)
+    ep.robot_pose[:, 1, 2] = np.pi  # robot 1 turned round: its rear faces the disc, so backward drives into it
+    assert mod.summarise(Path("x.mcap"), contact=0.45)["straight"] == pytest.approx(10 / 20)
+    ep.command[:5, 1] = mod.FORWARD  # ... and forward drives it away from the disc
+    assert mod.summarise(Path("x.mcap"), contact=0.45)["straight"] == pytest.approx(5 / 20)
 
 
 def test_from_step_counts_only_the_late_steps(monkeypatch, load_script):
