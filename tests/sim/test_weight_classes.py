@@ -35,3 +35,18 @@ def test_largest_team_cannot_move_a_heavy_disc(physics):
     for mass in {t.mass.heavy for t in tasks}:
         for heading in (0.0, 45.0):
             assert straight_push(physics, mass, num_robots=largest, heading=math.radians(heading)) < STAYS
+
+
+def test_a_push_trial_reports_the_disc_and_the_robots_heading(physics, paper_task):
+    from tihdp.control.commands import COMMAND_NAMES
+    from tihdp.sim.calibration import push_formation, push_trial
+
+    light = paper_task.mass.light
+    front = push_trial(physics, light, 1)
+    assert front["moved"] > MOVES and front["farthest"] >= front["moved"] and front["turned"] < 2.0
+    rear = push_formation(1, physics.disc.radius, 0.0)
+    rear[0, 2] += math.pi  # the robot's rear against the disc
+    backward = push_trial(physics, light, 1, command=COMMAND_NAMES.index("backward/none"), poses=rear)
+    assert backward["moved"] > MOVES
+    away = push_trial(physics, light, 1, command=COMMAND_NAMES.index("forward/none"), poses=rear)
+    assert away["farthest"] < STAYS  # driving away from the disc leaves it where it is

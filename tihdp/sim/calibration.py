@@ -43,28 +43,71 @@ def push_formation(num_robots: int, disc_radius: float, heading: float) -> np.nd
 def straight_push(physics: PhysicsConfig, mass: float, num_robots: int, heading: float = 0.0,
                   seconds: float = 4.0) -> float:
     """Distance (m) a disc of ``mass`` kg moves when ``num_robots`` push it straight for ``seconds``."""
+    return push_trial(physics, mass, num_robots, heading, seconds)["moved"]
+
+
+def push_trial(physics: PhysicsConfig, mass: float, num_robots: int, heading: float = 0.0, seconds: float = 4.0,
+               command: int = FORWARD, poses: np.ndarray | None = None) -> dict[str, float]:
+    """One scripted push of a disc of ``mass`` kg at the origin: ``num_robots`` robots at ``poses`` (default the
+    straight-push formation facing ``heading``), all holding ``command`` for ``seconds``.
+
+    Returns ``moved``, the disc's final distance from its start (m), ``farthest``, its largest distance from its
+    start on the way (m), and ``turned``, the largest change of a robot's heading by the end (degrees): a robot
+    told to drive straight that the contact forces turn away from its line.
+    """
     from tihdp.sim.task import TransportEnv
 
     task = TaskConfig(name="calibration", num_robots=num_robots, objects=ObjectCounts(1, 0, 0),
                       mass=ObjectMasses(light=mass), episode_length=10**6, num_nearest_objects=1,
                       num_nearest_robots=0)
+    if poses is None:
+        poses = push_formation(num_robots, physics.disc.radius, heading)
     env = TransportEnv(task=task, physics=physics, render_backend="none", sim_backend="physx_cpu")
     try:
         env.reset(seed=0)
-        env.set_layout(push_formation(num_robots, physics.disc.radius, heading)[None],
-                       np.zeros((1, 1, 2)), np.full((1, 1, 2), 100.0))
-        start = env.transport_state().object_pos[0, 0].clone()
-        commands = torch.full((1, num_robots), FORWARD, dtype=torch.long)
+        env.set_layout(np.asarray(poses)[None], np.zeros((1, 1, 2)), np.full((1, 1, 2), 100.0))
+        state = env.transport_state()
+        start, yaw0 = state.object_pos[0, 0].clone(), state.robot_pose[0, :, 2].clone()
+        commands = torch.full((1, num_robots), command, dtype=torch.long)
+        farthest = 0.0
         for _ in range(round(seconds * physics.control_freq)):
             env.step(commands)
-        return float(torch.linalg.vector_norm(env.transport_state().object_pos[0, 0] - start))
+            farthest = max(farthest, float(torch.linalg.vector_norm(env.transport_state().object_pos[0, 0] - start)))
+        state = env.transport_state()
+        turned = torch.remainder(state.robot_pose[0, :, 2] - yaw0 + math.pi, 2 * math.pi) - math.pi
+        return dict(moved=float(torch.linalg.vector_norm(state.object_pos[0, 0] - start)), farthest=farthest,
+                    turned=math.degrees(float(turned.abs().max())))
     finally:
         env.close()
 
 
+def worst_shove(physics: PhysicsConfig, mass: float, seconds: float = 4.0) -> dict:
+    """The farthest one robot moves a disc of ``mass`` kg in ``seconds`` with any one command held throughout:
+    every command of the 9, from the straight-push pose or 0.1 m to either side of it, facing 0, 30 or 45 degrees,
+    with its front (forward commands, and none) or its rear (backward commands) against the disc. Turning on the
+    spot against a disc, or arcing into it, must not move what a straight push cannot.
+
+    Returns ``farthest`` (m) and the ``command``, ``offset`` (m) and ``heading`` (degrees) that gave it.
+    """
+    best = dict(farthest=0.0, command=COMMAND_NAMES[FORWARD], offset=0.0, heading=0.0)
+    for command, name in enumerate(COMMAND_NAMES):
+        for heading in (0.0, 30.0, 45.0):
+            h = math.radians(heading)
+            for offset in (0.0, 0.1, -0.1):
+                pose = push_formation(1, physics.disc.radius, h)
+                pose[0, :2] += offset * np.array([-math.sin(h), math.cos(h)])
+                if name.startswith("backward"):
+                    pose[0, 2] += math.pi  # rear against the disc
+                far = push_trial(physics, mass, 1, seconds=seconds, command=command, poses=pose)["farthest"]
+                if far > best["farthest"]:
+                    best = dict(farthest=far, command=name, offset=offset, heading=heading)
+    return best
+
+
 def calibration_table(physics: PhysicsConfig, masses, teams, headings_deg) -> list[dict]:
-    """Displacement for every (mass, team size, heading); rows of ``{"mass", "robots", "heading", "moved"}``."""
+    """Every (mass, team size, heading)'s straight push; rows of ``{"mass", "robots", "heading", "moved",
+    "farthest", "turned"}`` (:func:`push_trial`)."""
     return [
-        dict(mass=m, robots=n, heading=h, moved=straight_push(physics, m, n, math.radians(h)))
+        dict(mass=m, robots=n, heading=h, **push_trial(physics, m, n, math.radians(h)))
         for m in masses for n in teams for h in headings_deg
     ]
