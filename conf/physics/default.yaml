@@ -16,7 +16,7 @@ robot:                       # TurtleBot3 Waffle Pi (ROBOTIS) and the planar bas
   drive_damping: 1000.0      # N s/m, velocity-drive gain of the x and y base joints
   drive_force_limit: 20.0    # N per base joint: the pushing force that decides the weight classes
   turn_damping: 100.0        # N m s/rad, velocity-drive gain of the yaw joint
-  turn_torque_limit: 1.0     # N m, so that spinning against a disc cannot shove a medium one
+  turn_torque_limit: 1.0     # N m, every shipped policy was trained with it (docs/physics.md: pairs turn apart; 2.87 is the Waffle Pi's own)
 solver:                      # PhysX settings
   position_iterations: 15
   velocity_iterations: 1
