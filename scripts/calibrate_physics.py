@@ -38,12 +38,12 @@ def main() -> None:
     rows = calibration_table(physics, args.masses, args.robots, args.headings)
     cols = [(n, h) for n in args.robots for h in args.headings]
     head = "| disc mass | " + " | ".join(f"{n} robot{'s' if n > 1 else ''} @{h:g}°" for n, h in cols) + " |"
-    for title, key, unit in (("Disc displacement in 4 s", "moved", " m"),
-                             ("Largest change of a pushing robot's heading in 4 s", "turned", "°")):
+    for title, key, cell in (("Disc displacement in 4 s", "moved", "{:.2f} m"),
+                             ("Largest change of a pushing robot's heading in 4 s", "turned", "{:.0f}°")):
         print(f"{title}:\n{head}\n" + "|---" * (len(cols) + 1) + "|")
         for m in args.masses:
             cells = {(r["robots"], r["heading"]): r[key] for r in rows if r["mass"] == m}
-            print(f"| {m:g} kg | " + " | ".join(f"{cells[c]:.{2 if unit == ' m' else 0}f}{unit}" for c in cols) + " |")
+            print(f"| {m:g} kg | " + " | ".join(cell.format(cells[c]) for c in cols) + " |")
         print()
     if args.shove:
         print("One robot's worst shove in 4 s (any one command, front or rear against the disc):\n"

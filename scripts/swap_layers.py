@@ -154,13 +154,14 @@ def evaluate(checkpoint: str, task_name: str, episodes: int, seed: int, num_envs
     task = load_task(task_name, **overrides)
     path = find_checkpoint(checkpoint, "checkpoint")
     num_envs = min(num_envs, episodes)
+    pairs = controllers or PAIRS
+    policies = [HierarchicalPolicy.from_checkpoint(path, task, num_envs) for _ in pairs]  # a fresh one per controller
     # the physics the checkpoint was trained with (the shipped ones: conf/physics/default.yaml)
-    physics = HierarchicalPolicy.from_checkpoint(path, task, num_envs).trained_physics or load_physics()
+    physics = policies[0].trained_physics or load_physics()
     rows = []
     env = TransportVecEnv(task, physics, num_envs=num_envs, num_workers=workers, autoreset=False, isolate=True)
     try:
-        for allocation, control in controllers or PAIRS:
-            policy = HierarchicalPolicy.from_checkpoint(path, task, env.num_envs)
+        for (allocation, control), policy in zip(pairs, policies, strict=True):
             team = ScriptedTeam(ScriptedTeamConfig(), physics)
             controller = Swapped(policy, team, allocation, control)
             pay = Pay(RewardConfig(**policy.train_config["algo"]["reward"]), physics, controller.targets)

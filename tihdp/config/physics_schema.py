@@ -3,7 +3,7 @@ robot's drive, the PhysX solver). Re-exported by :mod:`tihdp.config.schema`, whi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 
 from tihdp.config.fields import _f
 
@@ -68,8 +68,6 @@ class PhysicsConfig:
 def physics_differences(trained: PhysicsConfig, used: PhysicsConfig) -> list[str]:
     """``"<field>: <used> (trained with <trained>)"`` for every physics field in which ``used`` differs from
     ``trained``, in schema order; empty when they are equal."""
-    from dataclasses import fields, is_dataclass
-
     out = []
 
     def walk(a, b, prefix):
