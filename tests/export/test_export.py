@@ -153,6 +153,7 @@ def test_exporting_again_replaces_the_folder(exported, run_dir, tmp_path, monkey
     (["checkpoint=partner.pt"], "error: checkpoint: was trained with method.partner_target=true"),
     (["checkpoint=oracle.pt"], "error: checkpoint: was trained with algo.targets=oracle, so its pi_hi never learned"),
     (["checkpoint=evidence.pt"], "error: checkpoint: was trained with method.weight_evidence=true"),
+    (["checkpoint=priority.pt"], "error: checkpoint: was trained with method.observe_priority=true"),
 ])
 def test_bad_input_one_line_error_and_nothing_written(args, message, run_dir, tmp_path, monkeypatch, capsys):
     (tmp_path / "notes.txt").write_text("not a checkpoint")
@@ -168,6 +169,9 @@ def test_bad_input_one_line_error_and_nothing_written(args, message, run_dir, tm
     ckpt["config"]["algo"]["targets"] = "policy"
     ckpt["config"]["method"]["weight_evidence"] = True  # o_hi features the deploy runtime does not compute
     torch.save(ckpt, tmp_path / "evidence.pt")
+    ckpt["config"]["method"]["weight_evidence"] = False
+    ckpt["config"]["method"]["observe_priority"] = True  # the same for its priority features
+    torch.save(ckpt, tmp_path / "priority.pt")
     listing = lambda: sorted(map(str, [*tmp_path.rglob("*"), *run_dir.rglob("*")]))  # noqa: E731
     before = listing()
     assert export([a.replace("RUN", str(run_dir)) for a in args], tmp_path, monkeypatch) == 2

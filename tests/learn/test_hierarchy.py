@@ -89,6 +89,7 @@ def test_sampled_actions_follow_each_episode_seed_alone(actions, tmp_path):
 @pytest.mark.parametrize("option, group, extra", [
     ("partner_target", "lo_actor", 1),  # o_lo + 1: the nearest robot pursues the same l*
     ("weight_evidence", "hi_actor", 2 * 3),  # o_hi + 2 per object slot, K = 3
+    ("observe_priority", "hi_actor", 2 * 3),  # o_hi + 2 per object slot: phi and l*
 ])
 def test_observation_options_widen_training_and_the_loaded_policy(option, group, extra, tmp_path):
     from dataclasses import replace

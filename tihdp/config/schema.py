@@ -231,6 +231,8 @@ class MethodConfig:
                                  "radius 0.25 + robot half-length 0.14 + 0.06)", gt=0.0)
     evidence_still_speed: float = _f(0.02, "weight evidence: a disc slower than this (m/s) stands still", gt=0.0)
     evidence_steps: int = _f(20, "weight evidence: step counts are divided by this and capped at 1", ge=1)
+    observe_priority: bool = _f(False, "o_hi's object slots gain two features: robot i's priority phi_i^l of the "
+                                "disc (eq 5) and 1 where it is l*_i (not in the paper; not exportable)")
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
@@ -239,6 +241,9 @@ class MethodConfig:
             return [("signal_init_p", "must be in (0, 1)")]
         if self.allocation != "priority" and self.communicate:
             return [("communicate", f"only the priority allocation communicates; set false for {self.allocation}")]
+        if self.observe_priority and self.allocation != "priority":
+            return [("observe_priority", f"observes eq 5's priorities, which only the priority allocation has; set "
+                                         f"false for {self.allocation}")]
         if self.weight_evidence and self.allocation == "global":
             return [("weight_evidence", "extends o_hi's object slots, which the global allocation does not observe; "
                                         "set false for global")]

@@ -17,6 +17,7 @@ pi_lo acts -> :meth:`step` (commands to the env, rewards of eq 7 for pi_hi and e
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from tensordict import TensorDict
 
 from tihdp.allocation import (
@@ -120,12 +121,25 @@ class Hierarchy:
     def observe_hi(self, state: TransportState) -> TensorDict:
         """pi_hi's actor and critic inputs (keeps the K nearest ids for :meth:`select`)."""
         extra = None if self.evidence is None else self.evidence.features()
+        if self.method.observe_priority:
+            extra = self._priority_features() if extra is None else torch.cat(
+                [extra.unsqueeze(1).expand(-1, self.num_robots, -1, -1), self._priority_features()], -1)
         o_hi, self.ids, self.mask = task_allocation_obs(state, self.last, self.k, self.j, extra)
         if self.method.allocation == "global":
             o_hi = global_obs(state, self.last)
         critic = torch.cat([o_hi, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
         return TensorDict({"hi_actor": self._flat(o_hi), "hi_critic": self._flat(critic)},
                           batch_size=[self.num_agents], device=self.device)
+
+    def _priority_features(self) -> torch.Tensor:
+        """``method.observe_priority``: each robot's priority of every disc (eq 5, as the last step left it) and 1
+        where the disc is its current l*. A :class:`TeamSelector` keeps no priorities: zeros there. Shape:
+        (B, N, M, 2)."""
+        b, n, m = self.num_envs, self.num_robots, self.num_objects
+        phi = getattr(self.selector, "phi", None)
+        phi = torch.zeros(b, n, m) if phi is None else phi.to("cpu").float()
+        is_target = F.one_hot(self.target, m).float() * self.has_target.unsqueeze(-1).float()
+        return torch.stack([phi, is_target], -1)
 
     def select(self, state: TransportState, hi_actions: torch.Tensor | None,
                decide: torch.Tensor | None = None) -> None:
