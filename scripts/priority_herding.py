@@ -6,6 +6,7 @@ a robot's target l* changes and in how many steps two or more robots share a tar
 
     python scripts/priority_herding.py                 # p(alpha) = p(beta) = 0.5 and 0.1, with and without com
     python scripts/priority_herding.py --signal-p 0.5 0.2 0.05 --envs 2048
+    python scripts/priority_herding.py --signal-p 0.1 --k-phi 0.1 0.3 0.6   # eq 4's time constant (Table II: 0.1)
 
 With independent uniform targets, 3 robots share one in 1 - 4*3*2/4**3 = 62.5 % of steps.
 """
@@ -46,13 +47,16 @@ def main() -> None:
     parser.add_argument("--signal-p", type=float, nargs="+", default=[0.5, 0.1], help="p(alpha = 1) = p(beta = 1)")
     parser.add_argument("--envs", type=int, default=512)
     parser.add_argument("--steps", type=int, default=400, help="control steps (an episode of Table I)")
+    parser.add_argument("--k-phi", type=float, nargs="+", default=[0.1], help="k_phi of eq 4 (Table II: 0.1)")
     args = parser.parse_args()
-    print("| p(alpha) = p(beta) | communication | l* switches per robot per 100 steps | steps with a shared target |")
-    print("|---|---|---|---|")
-    for p in args.signal_p:
-        for com in (False, True):
-            sw, sh = herding(p, com, args.envs, args.steps)
-            print(f"| {p:g} | {'on' if com else 'off'} | {sw:.1f} | {sh:.2f} |")
+    print("| k_phi | p(alpha) = p(beta) | communication | l* switches per robot per 100 steps | "
+          "steps with a shared target |")
+    print("|---|---|---|---|---|")
+    for k_phi in args.k_phi:
+        for p in args.signal_p:
+            for com in (False, True):
+                sw, sh = herding(p, com, args.envs, args.steps, k_phi=k_phi)
+                print(f"| {k_phi:g} | {p:g} | {'on' if com else 'off'} | {sw:.1f} | {sh:.2f} |")
 
 
 if __name__ == "__main__":

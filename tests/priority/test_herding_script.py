@@ -12,3 +12,9 @@ def test_random_signals_herd_and_rare_ones_do_not(load_script):
     assert abs(shared_off - 0.625) < 0.05
     assert shared_on > 0.85  # every request answered half the time pulls the team together
     assert abs(shared_rare - shared_off) < 0.05
+
+
+def test_a_larger_time_constant_switches_targets_more_often(load_script):
+    herding = load_script("priority_herding").herding
+    switches = [herding(0.1, communicate=True, envs=256, steps=100, k_phi=k)[0] for k in (0.1, 0.3, 0.6)]
+    assert switches[0] < switches[1] < switches[2]
