@@ -9,6 +9,8 @@ target left) are zeros with a 0 presence flag.
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from tihdp.control.commands import NUM_COMMANDS
@@ -16,6 +18,11 @@ from tihdp.control.commands import NUM_COMMANDS
 OBS_LO_DIM = NUM_COMMANDS + 3 + 5 + 7 + 4
 """Size of o_lo: last command (9), own velocity (3), nearest robot (pos 2, vel 2, present 1),
 target (pos 2, goal 2, vel 2, present 1), nearest object (pos 2, vel 2)."""
+
+
+def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
+    """Angles (rad) wrapped into [-pi, pi)."""
+    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 def ego(vec: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:

@@ -16,6 +16,7 @@ import torch
 
 from tihdp.config.schema import PhysicsConfig, ScriptedPolicyConfig, ScriptedTeamConfig
 from tihdp.control.commands import NUM_COMMANDS
+from tihdp.control.observation import wrap_angle
 from tihdp.sim.state import TransportState
 
 FORWARD, BACKWARD, STILL = 0, 1, 2  # u_move index
@@ -25,10 +26,6 @@ STILL_DISTANCE, STILL_ANGLE = 0.004, 0.02  # m, rad per 10 Hz step below which a
 STUCK_STEPS, ESCAPE_STEPS = 3, 5  # ScriptedTeam: steps without moving before it escapes, and for how long
 IDLE = 3 * STILL + STRAIGHT
 STEER_DEADBAND = 0.12  # rad: below this heading error the robot drives straight (one 10 Hz turn step is 0.18 rad)
-
-
-def _wrap(angle: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Tensor, disc: torch.Tensor,
@@ -82,7 +79,7 @@ def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Ten
     waypoint = torch.where(lined_up.unsqueeze(-1), line, waypoint)
 
     to_wp = waypoint - pos
-    heading_error = _wrap(torch.atan2(to_wp[..., 1], to_wp[..., 0]) - yaw)
+    heading_error = wrap_angle(torch.atan2(to_wp[..., 1], to_wp[..., 0]) - yaw)
     turn = torch.where(heading_error > STEER_DEADBAND, LEFT, torch.where(heading_error < -STEER_DEADBAND, RIGHT,
                                                                              STRAIGHT))
     must_turn = heading_error.abs() > cfg.align_tolerance
@@ -277,7 +274,7 @@ class ScriptedTeam:
         if self.last_pose is not None and self.last_pose.shape == state.robot_pose.shape:
             delta = state.robot_pose - self.last_pose
             moved = (torch.linalg.vector_norm(delta[..., :2], dim=-1) > STILL_DISTANCE) | \
-                (_wrap(delta[..., 2]).abs() > STILL_ANGLE)
+                (wrap_angle(delta[..., 2]).abs() > STILL_ANGLE)
             self.stuck = torch.where(moved | (self.last_command == IDLE), 0, self.stuck + 1)
         else:
             self.stuck = torch.zeros_like(command)

@@ -127,12 +127,10 @@ def export_checkpoint(checkpoint: str | Path, out: str | Path) -> dict:
     if method.partner_target:
         raise ConfigError("checkpoint", "was trained with method.partner_target=true, which tihdp-deploy does not "
                           "run (robots do not share their targets l*); export one trained without it")
-    if method.weight_evidence:
-        raise ConfigError("checkpoint", "was trained with method.weight_evidence=true, whose o_hi features "
-                          "tihdp-deploy does not compute; export one trained without it")
-    if method.observe_priority:
-        raise ConfigError("checkpoint", "was trained with method.observe_priority=true, whose o_hi features "
-                          "tihdp-deploy does not compute; export one trained without it")
+    for option in ("weight_evidence", "observe_priority"):
+        if getattr(method, option):
+            raise ConfigError("checkpoint", f"was trained with method.{option}=true, whose o_hi features "
+                              "tihdp-deploy does not compute; export one trained without it")
     if saved_targets(cfg) == "oracle":
         raise ConfigError("checkpoint", "was trained with algo.targets=oracle, so its pi_hi never learned; train "
                           "pi_hi on it first (tihdp-train init=<checkpoint> init_layers=[lo]) and export that run")

@@ -16,6 +16,7 @@ import torch
 
 from tihdp.config.schema import ObjectCounts, ObjectMasses, PhysicsConfig, TaskConfig
 from tihdp.control.commands import COMMAND_NAMES
+from tihdp.control.observation import wrap_angle
 
 FORWARD = COMMAND_NAMES.index("forward/none")
 CHASSIS_LENGTH, CHASSIS_WIDTH = 0.281, 0.306
@@ -74,7 +75,7 @@ def push_trial(physics: PhysicsConfig, mass: float, num_robots: int, heading: fl
             env.step(commands)
             farthest = max(farthest, float(torch.linalg.vector_norm(env.transport_state().object_pos[0, 0] - start)))
         state = env.transport_state()
-        turned = torch.remainder(state.robot_pose[0, :, 2] - yaw0 + math.pi, 2 * math.pi) - math.pi
+        turned = wrap_angle(state.robot_pose[0, :, 2] - yaw0)
         return dict(moved=float(torch.linalg.vector_norm(state.object_pos[0, 0] - start)), farthest=farthest,
                     turned=math.degrees(float(turned.abs().max())))
     finally:
