@@ -1,12 +1,18 @@
 """Print a training run's learning curve from its train.mcap as a markdown table.
 
     python scripts/training_summary.py runs/train/paper_2L1M1H_3R/tihdp/<run> --rows 15
+    python scripts/training_summary.py <run> --rows 6 --tag Loss/lo_entropy --tag Loss/hi_entropy --mean
+
+Each row reads one iteration's scalars; with ``--mean`` each cell is instead the mean over the iterations since the
+previous row (up to and including its own), which smooths the per-iteration noise of losses and reward terms.
+``--tag`` adds any scalar of the file (``python -m tihdp.logs.info <run>/train.mcap`` lists them).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import statistics
 from pathlib import Path
 
 from tihdp.logs import read_scalars
@@ -20,30 +26,65 @@ COLUMNS = {
 }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--rows", type=int, default=15)
-    args = parser.parse_args()
-    files = sorted(args.run_dir.glob("train*.mcap"))
+def read_series(run_dir: Path) -> dict[str, dict[int, float]]:
+    """Every scalar of a run, tag -> {iteration: value}, over its train.mcap and the train-<k>.mcap of resumes."""
+    files = sorted(run_dir.glob("train*.mcap"))
     if not files:
-        raise SystemExit(f"error: no train*.mcap in {args.run_dir}")
+        raise SystemExit(f"error: no train*.mcap in {run_dir}")
     series: dict[str, dict[int, float]] = {}
     for f in files:  # a resumed run continues in train-1.mcap, train-2.mcap, ... of its own directory
         for tag, points in read_scalars(f).items():
             series.setdefault(tag, {}).update(dict(points))
+    return series
+
+
+def summary_rows(series: dict[str, dict[int, float]], rows: int, tags: list[str],
+                 mean: bool = False) -> list[tuple[int, list[float]]]:
+    """(iteration, one value per tag) for about ``rows`` evenly spaced iterations, always including the last.
+
+    With ``mean`` a value is the mean of the tag over the iterations after the previous row's, up to this one
+    (``Perf/env_steps`` stays the count at the row's iteration); NaN where the tag has no value there.
+    """
     iterations = sorted(series["Perf/env_steps"])
-    step = max(1, math.ceil(len(iterations) / args.rows))
+    step = max(1, math.ceil(len(iterations) / rows))
     picked = iterations[step - 1 :: step]
     if iterations[-1] not in picked:
         picked.append(iterations[-1])
-    print("| iteration | " + " | ".join(COLUMNS.values()) + " |")
-    print("|---" * (len(COLUMNS) + 1) + "|")
+    out, previous = [], -math.inf
     for it in picked:
-        cells = []
-        for tag in COLUMNS:
-            v = series.get(tag, {}).get(it, float("nan"))
-            cells.append(f"{v:,.0f}" if tag == "Perf/env_steps" else f"{v:.3f}")
+        values = []
+        for tag in tags:
+            points = series.get(tag, {})
+            if mean and tag != "Perf/env_steps":
+                window = [v for i, v in points.items() if previous < i <= it and not math.isnan(v)]
+                values.append(statistics.fmean(window) if window else float("nan"))
+            else:
+                values.append(points.get(it, float("nan")))
+        out.append((it, values))
+        previous = it
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--rows", type=int, default=15)
+    parser.add_argument("--tag", action="append", default=[], help="another scalar as a column (repeatable)")
+    parser.add_argument("--mean", action="store_true", help="each cell: the mean since the previous row")
+    args = parser.parse_args()
+    if args.rows < 1:
+        raise SystemExit(f"error: --rows: must be >= 1 (got {args.rows})")
+    series = read_series(args.run_dir)
+    unknown = [t for t in args.tag if t not in series]
+    if unknown:
+        raise SystemExit(f"error: --tag: {unknown[0]!r} is not in {args.run_dir}'s train*.mcap "
+                         f"(it has: {', '.join(sorted(series))})")
+    columns = {**COLUMNS, **{t: t for t in args.tag if t not in COLUMNS}}
+    tags = list(columns)
+    print("| iteration | " + " | ".join(columns.values()) + " |")
+    print("|---" * (len(columns) + 1) + "|")
+    for it, values in summary_rows(series, args.rows, tags, args.mean):
+        cells = [f"{v:,.0f}" if tag == "Perf/env_steps" else f"{v:.3f}" for tag, v in zip(tags, values, strict=True)]
         print(f"| {it} | " + " | ".join(cells) + " |")
 
 
