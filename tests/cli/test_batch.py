@@ -96,15 +96,17 @@ def test_eval_multirun_then_report(tmp_path, launcher):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[0] == "| scenario | scripted | random |"
-    assert lines[2].startswith("| paper_2L1M1H_3R | ") and lines[3].startswith("| tiny | ")
+    # task.episode_length=20 changed both scenarios: the rows say so, in the order met (tiny first)
+    assert lines[2].startswith("| tiny (episode_length=20) | ")
+    assert lines[3].startswith("| paper_2L1M1H_3R (episode_length=20) | ")
     assert "batch: 4 jobs" in r_eval.stdout and "batch: 4/4 jobs done" in r_eval.stdout
     rows = json.loads((tmp_path / "batch" / "report.json").read_text())["rows"]
     assert {(row["task"], row["method"], row["episodes"]) for row in rows} == {
-        (t, m, 2) for t in ("tiny", "paper_2L1M1H_3R") for m in ("scripted", "random")}
+        (f"{t} (episode_length=20)", m, 2) for t in ("tiny", "paper_2L1M1H_3R") for m in ("scripted", "random")}
 
 
 def test_unsupported_cell_is_recorded_not_fatal(tmp_path):
-    from tests.learn.test_hierarchy import make_runner
+    from tests.learn.learn_helpers import make_runner  # not via test_hierarchy: it needs tests/learn on sys.path
     from tihdp.config import load_task
 
     runner, env = make_runner(load_task("paper_2L1M1H_3R", episode_length=4), "two_layer_global", tmp_path)

@@ -82,7 +82,8 @@ def _main(cfg: DictConfig) -> dict:
             if not run.skip_unsupported:
                 raise
             write_json(run_dir / "eval.json", dict(identity, status="unsupported", reason=str(err),
-                                                    checkpoint=str(run.checkpoint)))
+                                                    checkpoint=str(run.checkpoint),
+                                                    config=OmegaConf.to_container(cfg, resolve=True)))
             print(f"task={run.task.name} checkpoint={run.checkpoint}: unsupported ({err})")
             return {"status": "unsupported"}
         trained = controller.trained_physics

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tihdp.report.scenario import scenario_label
+
 
 @dataclass
 class Cell:
@@ -86,6 +88,8 @@ def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
 
     Returns:
         ``(evaluated, unsupported)``: summaries with per-episode records, and the cells a method could not run.
+        Where a summary ran a shipped scenario changed by task overrides, its ``task`` becomes
+        :func:`~tihdp.report.scenario.scenario_label`'s ``"<name> (field=value, ...)"``.
 
     Raises:
         FileNotFoundError: a root does not exist or holds no eval.json.
@@ -104,6 +108,8 @@ def load_evals(*roots: str | Path) -> tuple[list[dict], list[dict]]:
     for path in files:
         data = json.loads(path.read_text())
         data["_path"] = str(path)
+        # a shipped scenario run with task overrides is a row of its own, never the file's (nor beside the paper)
+        data["task"] = scenario_label(data)
         (unsupported if data.get("status") == "unsupported" else evaluated).append(data)
     return evaluated, unsupported
 

@@ -108,14 +108,20 @@ def json_report(cells: list[Cell], unsupported: list[dict] = (), sources: list[s
 
 def table3_row(summary: dict) -> str | None:
     """Two lines for one ``tihdp-eval`` summary of a method of the paper on a scenario of Table III: ours with
-    95 % bootstrap intervals over its episodes, and the paper's. None when the paper has no such cell."""
+    95 % bootstrap intervals over its episodes, and the paper's. None when the paper has no such cell; one line
+    saying why there is no row where the scenario was changed by task overrides."""
     import numpy as np
 
     from tihdp.report.aggregate import actions_of, bootstrap_ci
+    from tihdp.report.scenario import scenario_changes
 
     ref = PAPER_TABLE3.get(summary.get("task"), {}).get(summary.get("method"))
     if ref is None:
         return None
+    changes = scenario_changes(summary)
+    if changes:
+        return (f"Table III  {summary['task']}: not beside the paper's row, since this run changed the scenario "
+                f"({', '.join(changes)})")
     tcr = np.array([e["tcr"] for e in summary["per_episode"]])
     ftcr = np.array([e["ftcr"] for e in summary["per_episode"]])
     (tl, th), (fl, fh) = bootstrap_ci([tcr]), bootstrap_ci([ftcr])
