@@ -24,7 +24,11 @@ def test_changes_are_split_by_whether_the_target_was_delivered(load_script):
     command = np.zeros((7, 2), dtype=int)
     command[-1] = -1
     c = mod.count_changes(target, delivered, command)
-    assert c == dict(robot_steps=10.0, after_delivery=2.0, away=3.0, held=3.0 + 2.0 + 1.0)
+    assert c == dict(robot_steps=10.0, after_delivery=2.0, away=3.0, held=3.0 + 2.0 + 1.0, light_shared=0.0,
+                     commanded=12.0)
+    # with disc 0 light and disc 1 medium: robot-steps on disc 0 together are rows 2 and 5 (both robots each)
+    c = mod.count_changes(target, delivered, command, np.array([0, 1]))
+    assert c["light_shared"] == 4.0
 
 
 def test_no_target_is_no_change(load_script):
@@ -39,13 +43,22 @@ def test_rates_per_robot_per_100_steps(monkeypatch, load_script):
     steps = 101  # 100 transitions per robot
     target = np.zeros((steps + 1, 1), dtype=int)
     target[50:, 0] = 1  # one change away, after 50 steps held
-    ep = SimpleNamespace(target=target, delivered=np.zeros((steps + 1, 2), dtype=bool),
+    ep = SimpleNamespace(target=target, delivered=np.zeros((steps + 1, 2), dtype=bool), object_class=np.array([0, 0]),
                          command=np.r_[np.zeros((steps, 1), dtype=int), [[-1]]])
     monkeypatch.setattr(mod, "read_episodes", lambda path: [ep, ep])
     s = mod.summarise(Path("x.mcap"))
     assert s["away"] == pytest.approx(1.0) and s["after_delivery"] == 0.0 and s["held"] == pytest.approx(50.0)
+    assert s["light_shared"] == 0.0  # one robot shares with nobody
 
 
 def test_a_folder_without_records_is_one_line(tmp_path):
     r = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "nope")], capture_output=True, text=True)
     assert r.returncode != 0 and r.stderr.strip().startswith("error: ") and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_controller_without_targets_is_not_read_as_never_changing(monkeypatch, load_script):
+    mod = load_script("target_changes")
+    ep = SimpleNamespace(target=np.full((5, 2), -1), delivered=np.zeros((5, 1), dtype=bool),
+                         command=np.zeros((5, 2), dtype=int), object_class=np.array([0]))
+    monkeypatch.setattr(mod, "read_episodes", lambda path: [ep])
+    assert mod.summarise(Path("x.mcap")) is None
