@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tihdp.control.commands import COMMAND_NAMES
-from tihdp.logs import read_episodes, recorded_episodes_file
+from tihdp.logs import read_episodes, recorded_episodes_files
 
 FORWARD = COMMAND_NAMES.index("forward/none")
 BACKWARD = COMMAND_NAMES.index("backward/none")
@@ -115,10 +115,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.from_step < 0:
         raise SystemExit(f"error: --from-step: must be >= 0 (got {args.from_step})")
-    try:
-        files = [recorded_episodes_file(run) for run in args.runs]
-    except FileNotFoundError as err:
-        raise SystemExit(f"error: {err}") from None
+    files = recorded_episodes_files(args.runs)
     print("| run | l* light | l* medium | l* heavy | steps with >= 2 on a medium | steps with >= 2 at it "
           "| their lateral separation (m) | their commands straight into it | their headings near a world axis "
           "| its speed to goal (m/s) "

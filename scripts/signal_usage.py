@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tihdp.logs import read_episodes, recorded_episodes_file
+from tihdp.logs import read_episodes, recorded_episodes_files
 
 
 def summarise(path: Path) -> dict[str, float]:
@@ -41,13 +41,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", type=Path, help="eval run folders holding episodes.mcap")
     args = parser.parse_args()
-    rows = []
-    for run in args.runs:
-        try:
-            mcap = recorded_episodes_file(run)
-        except FileNotFoundError as err:
-            raise SystemExit(f"error: {err}") from None
-        rows.append((run, summarise(mcap)))
+    rows = [(run, summarise(mcap)) for run, mcap in zip(args.runs, recorded_episodes_files(args.runs), strict=True)]
     print("| run | p(alpha = 1) | p(beta = 1) | steps with an answered request | answered by another robot |")
     print("|---|---|---|---|---|")
     for run, s in rows:

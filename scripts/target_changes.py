@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tihdp.logs import read_episodes, recorded_episodes_file
+from tihdp.logs import read_episodes, recorded_episodes_files
 
 
 def count_changes(target: np.ndarray, delivered: np.ndarray, command: np.ndarray,
@@ -81,10 +81,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", type=Path, help="eval run folders holding episodes.mcap")
     args = parser.parse_args()
-    try:
-        files = [recorded_episodes_file(run) for run in args.runs]
-    except FileNotFoundError as err:
-        raise SystemExit(f"error: {err}") from None
+    files = recorded_episodes_files(args.runs)
     print("| run | l* changes after its delivery, per robot per 100 steps | l* changes away from a disc still out, "
           "per robot per 100 steps | steps a left target was kept (mean) | robot-steps on a light disc another "
           "robot targets too |")

@@ -24,7 +24,7 @@ import torch
 
 from tihdp.allocation.evidence import WeightEvidence
 from tihdp.config.schema import MethodConfig
-from tihdp.logs import read_episodes, recorded_episodes_file
+from tihdp.logs import read_episodes, recorded_episodes_files
 from tihdp.sim.state import TransportState
 
 
@@ -87,10 +87,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.contact <= 0 or args.still_speed <= 0 or args.steps < 1:
         raise SystemExit("error: need --contact > 0, --still-speed > 0 and --steps >= 1")
-    try:
-        files = [recorded_episodes_file(run) for run in args.runs]
-    except FileNotFoundError as err:
-        raise SystemExit(f"error: {err}") from None
+    files = recorded_episodes_files(args.runs)
     print("| run | medium filled, 1 robot | medium filled, 2+ | heavy filled, 1 robot | heavy filled, 2+ "
           "| next to a medium or heavy disc: pushing with the rear | no light disc left: l* heavy before heavy's 2+ "
           "filled | after | share of those robot-steps after |")

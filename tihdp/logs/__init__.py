@@ -21,7 +21,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from tihdp.logs.episode_reader import EpisodeData, list_episodes, read_episode, read_episodes, recorded_episodes_file
+from tihdp.logs.episode_reader import (
+    EpisodeData,
+    list_episodes,
+    read_episode,
+    read_episodes,
+    recorded_episodes_file,
+    recorded_episodes_files,
+)
 from tihdp.logs.episodes import EpisodeRecorder
 from tihdp.logs.foxglove import foxglove_schema_problems
 from tihdp.logs.jsonable import to_jsonable
@@ -43,6 +50,7 @@ __all__ = [
     "read_episode",
     "read_episodes",
     "recorded_episodes_file",
+    "recorded_episodes_files",
     "read_messages",
     "read_metadata",
     "read_scalars",
