@@ -3,9 +3,9 @@ robot's drive, the PhysX solver). Re-exported by :mod:`tihdp.config.schema`, whi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 
-from tihdp.config.fields import _f
+from tihdp.config.fields import _f, field_differences
 
 
 @dataclass
@@ -68,15 +68,4 @@ class PhysicsConfig:
 def physics_differences(trained: PhysicsConfig, used: PhysicsConfig) -> list[str]:
     """``"<field>: <used> (trained with <trained>)"`` for every physics field in which ``used`` differs from
     ``trained``, in schema order; empty when they are equal."""
-    out = []
-
-    def walk(a, b, prefix):
-        for f in fields(a):
-            x, y = getattr(a, f.name), getattr(b, f.name)
-            if is_dataclass(x):
-                walk(x, y, f"{prefix}{f.name}.")
-            elif x != y:
-                out.append(f"{prefix}{f.name}: {y} (trained with {x})")
-
-    walk(trained, used, "physics.")
-    return out
+    return [f"{name}: {y} (trained with {x})" for name, x, y in field_differences(trained, used, "physics.")]

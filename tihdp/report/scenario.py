@@ -9,40 +9,33 @@ from __future__ import annotations
 
 import json
 from functools import cache
-from typing import Any
 
+from omegaconf import OmegaConf
 
-def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(node, dict):
-        out: dict[str, Any] = {}
-        for key, value in node.items():
-            out.update(_flat(value, f"{prefix}{key}."))
-        return out
-    return {prefix[:-1]: node}
+from tihdp.config.fields import field_differences
+from tihdp.config.load import load_task, shipped_tasks
+from tihdp.config.schema import TaskConfig
+from tihdp.config.validate import to_typed
+from tihdp.logs import to_jsonable
 
 
 @cache
-def _shipped(name: str) -> dict[str, Any] | None:
-    """The shipped scenario file's fields, flat and JSON-typed; None where no file of that name ships."""
-    from tihdp.config.load import load_task, shipped_tasks
-    from tihdp.logs import to_jsonable
-
-    if name not in shipped_tasks():
-        return None
-    return _flat(json.loads(json.dumps(to_jsonable(load_task(name)))))
+def _shipped(name: str) -> TaskConfig | None:
+    """The shipped scenario file of that name; None where none ships."""
+    return load_task(name) if name in shipped_tasks() else None
 
 
 def scenario_changes(summary: dict) -> list[str]:
     """``field=value`` for every task field in which the summary's resolved config differs from the shipped file
-    of its scenario's name, in the config's order. Empty where they agree, where the name is not a shipped
-    scenario (a file of one's own) or where the summary holds no config (files written before it did)."""
+    of its scenario's name, in schema order (the same walk as tihdp-eval's physics note). Empty where they agree,
+    where the name is not a shipped scenario (a file of one's own) or where the summary holds no config (files
+    written before it did)."""
     task = (summary.get("config") or {}).get("task")
     shipped = _shipped(str(summary.get("task")))
     if not isinstance(task, dict) or shipped is None:
         return []
-    ran = _flat(task)
-    changed = [f"{k}={json.dumps(v)}" for k, v in ran.items() if k not in shipped or shipped[k] != v]
-    return changed + [f"{k} unset" for k in shipped if k not in ran]
+    ran = to_typed(OmegaConf.create(task), TaskConfig, "task")
+    return [f"{name}={json.dumps(to_jsonable(value))}" for name, _, value in field_differences(shipped, ran)]
 
 
 def scenario_label(summary: dict) -> str:
