@@ -18,7 +18,9 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from tihdp.allocation import light_shared
 from tihdp.logs import read_episodes, recorded_episodes_files
 
 
@@ -53,10 +55,9 @@ def count_changes(target: np.ndarray, delivered: np.ndarray, command: np.ndarray
             start = k + 1
     shared = 0.0
     if object_class is not None:
-        t = target[:rows]
-        light = (t >= 0) & (np.asarray(object_class)[np.where(t >= 0, t, 0)] == 0)
-        others = (t[:, :, None] == t[:, None, :]).sum(-1) - 1  # robots with the same l*, less itself
-        shared = float((light & (others > 0)).sum())
+        t = torch.as_tensor(target[:rows])
+        classes = torch.as_tensor(np.asarray(object_class)).expand(rows, -1)
+        shared = float(light_shared(t.clamp(min=0), t >= 0, classes).sum())
     return dict(robot_steps=float(before.size), after_delivery=float((changed & gone).sum()),
                 away=float(away.sum()), held=float(held), light_shared=shared, commanded=float(rows * target.shape[1]))
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from tihdp.config import ScriptedTeamConfig, load_task
 from tihdp.control.scripted import ScriptedTeam, team_assignment
 from tihdp.eval.rollout import run_episodes
+from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
 
 # slots of two light objects (0, 1) and one medium object (2: left and right); object_slots per object
@@ -39,6 +41,41 @@ def test_assignment_without_a_team_sends_the_leftover_to_wait_at_the_team_object
     # more robots than slots: the rest stay unassigned; no slots at all: nobody works
     assert sorted(team_assignment(np.array([[1.0], [2.0]]), np.array([0]), np.array([1])).tolist()) == [-1, 0]
     assert team_assignment(np.zeros((3, 0)), np.array([], int), np.array([], int)).tolist() == [-1, -1, -1]
+
+
+def _state(robots, discs, classes, delivered):
+    """One env: robots at (x, y) facing +x, discs at (x, y) with goals 1 m further along +x."""
+    robot = torch.tensor(robots, dtype=torch.float32)
+    pos = torch.tensor(discs, dtype=torch.float32)
+    return TransportState(robot_pose=torch.cat([robot, torch.zeros(len(robots), 1)], 1)[None],
+                          robot_vel=torch.zeros(1, len(robots), 3), object_pos=pos[None],
+                          object_vel=torch.zeros(1, len(discs), 2), goal_pos=(pos + torch.tensor([1.0, 0.0]))[None],
+                          object_class=torch.tensor([classes]), object_mass=torch.ones(1, len(discs)),
+                          delivered=torch.tensor([delivered]))
+
+
+@pytest.mark.parametrize("idle", ["stand", "share"])
+def test_a_robot_without_a_slot_stands_or_shares_the_nearest_disc(idle, physics):
+    # three robots, one light disc left (the other delivered, the heavy one never a target): two have no slot
+    state = _state(robots=[(0.0, 0.0), (0.0, 1.0), (0.0, 3.0)], discs=[(1.0, 0.0), (5.0, 5.0), (1.0, 3.2)],
+                   classes=[0, 2, 0], delivered=[False, False, True])
+    team = ScriptedTeam(ScriptedTeamConfig(idle=idle), physics)
+    team.assign(state)
+    assert team.target[0, 0] == 0  # the nearest robot takes the slot
+    assert team.target[0, 1:].tolist() == ([-1, -1] if idle == "stand" else [0, 0])
+    assert team.partner[0].tolist() == [-1, -1, -1] and not team.team[0].any()
+
+
+def test_sharing_leaves_a_full_assignment_alone(physics):
+    # two light discs and a medium one: four slots for three robots, so nobody is idle and share changes nothing
+    state = _state(robots=[(0.0, 0.0), (0.0, 1.0), (0.0, 2.0)], discs=[(1.0, 0.0), (1.0, 1.0), (1.0, 2.0)],
+                   classes=[0, 0, 1], delivered=[False, False, False])
+    targets = []
+    for idle in ("stand", "share"):
+        team = ScriptedTeam(ScriptedTeamConfig(idle=idle), physics)
+        team.assign(state)
+        targets.append(team.target.tolist())
+    assert targets[0] == targets[1] and min(targets[0][0]) >= 0
 
 
 def _rollout(task, physics, episodes, num_envs=2, workers=0, **cfg):

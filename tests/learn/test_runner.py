@@ -324,5 +324,33 @@ def test_oracle_targets_need_an_oracle_env_and_no_actions():
             henv.select(torch.zeros(henv.num_agents, 3))
         with pytest.raises(ValueError, match=r"targets must be one of \('policy', 'oracle'\)"):
             HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="team")
+        with pytest.raises(ValueError, match=r"oracle_idle must be one of \('stand', 'share'\)"):
+            HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle_idle="help")
+        cfg.algo.oracle_idle = "share"
+        with pytest.raises(ValueError, match=r"algo\.oracle_idle='share' but the env's team gives idle robots 'stand'"):
+            HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle"), cfg)
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("idle", ["stand", "share"])
+def test_oracle_idle_robots_stand_or_share_and_sharing_is_logged(idle):
+    """Three robots, one light disc and a heavy one: the team has one push slot. With ``algo.oracle_idle=stand``
+    the other two have no l* and nobody shares; with ``share`` all three pursue the light disc, and
+    ``Train/light_shared`` logs the robots on a light disc that another robot targets too."""
+    task = load_task("paper_2L1M1H_3R", objects={"light": 1, "medium": 0, "heavy": 1},
+                     num_nearest_objects=2, episode_length=8)
+    cfg = small_cfg(task, "tihdp")
+    env = TransportVecEnv(task, cfg.physics, num_envs=2, num_workers=0, seed=1)
+    try:
+        h = HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle_idle=idle)
+        h.observe_hi()
+        h.select(None)
+        light = torch.gather(h.state.object_class, 1, h.target) == 0
+        _, _, _, extras = h.step(torch.zeros(h.num_agents, 1))
+    finally:
+        env.close()
+    if idle == "stand":
+        assert (h.has_target.sum(-1) == 1).all() and extras["log"]["Train/light_shared"] == 0.0
+    else:
+        assert (h.has_target & light).all() and extras["log"]["Train/light_shared"] == 1.0

@@ -20,6 +20,7 @@ from tihdp.allocation.selection import (
     GlobalPickSelector,
     LocalPickSelector,
     PriorityTargetSelector,
+    light_shared,
     split_priority_bits,
 )
 
@@ -29,6 +30,7 @@ __all__ = [
     "PriorityTargetSelector",
     "global_obs",
     "global_obs_dim",
+    "light_shared",
     "nearest_robots",
     "nearest_untransported",
     "split_priority_bits",

@@ -32,6 +32,22 @@ def split_priority_bits(bits: torch.Tensor, k: int) -> tuple[torch.Tensor, torch
     return 2.0 * bits[..., :k] - 1.0, bits[..., k], bits[..., k + 1]
 
 
+def light_shared(target: torch.Tensor, has_target: torch.Tensor, object_class: torch.Tensor) -> torch.Tensor:
+    """Robots whose l* is a light disc that another robot of the same env targets too: the robot-steps where eq 8
+    pays two robots for one disc's progress, which one robot moves alone. A diagnostic; it reads the weight classes.
+
+    Args:
+        target: l*. has_target: whether it exists. Shapes: (..., N).
+        object_class: 0 light, 1 medium, 2 heavy. Shape: (..., M).
+
+    Returns:
+        Shape: (..., N), bool.
+    """
+    light = has_target & (torch.gather(object_class, -1, target) == 0)
+    same = (target.unsqueeze(-1) == target.unsqueeze(-2)) & has_target.unsqueeze(-1) & has_target.unsqueeze(-2)
+    return light & (same.sum(-1) > 1)
+
+
 def _any_left(state) -> torch.Tensor:
     """Whether some object is still untransported, per robot. Shape: (B, N) bool."""
     b, n = state.robot_pose.shape[:2]

@@ -323,6 +323,19 @@ class ScriptedTeam:
                 if i != i2 and k >= 0 and k2 >= 0 and slot_object[k] == slot_object[k2]:
                     partner[i] = i2
         self.partner[env] = torch.tensor(partner)
+        if self.cfg.idle == "share" and ids:
+            self._share(state, env, ids)
+
+    def _share(self, state: TransportState, env: int, ids: list[int]) -> None:
+        """``idle=share``: each robot left without a slot targets the nearest of the discs ``ids`` (undelivered,
+        transportable), which another robot already pushes; it pushes on the disc's centre line, with no partner."""
+        idle = torch.nonzero(self.target[env] < 0).flatten()
+        if len(idle) == 0:
+            return
+        discs = torch.tensor(ids, dtype=torch.long)
+        distance = torch.cdist(state.robot_pose[env, idle, :2], state.object_pos[env, discs])  # (idle, discs)
+        self.target[env, idle] = discs[distance.argmin(1)]
+        self.offset[env, idle] = 0.0
 
 
 class RandomCommands:

@@ -25,11 +25,12 @@ from tihdp.allocation import (
     LocalPickSelector,
     PriorityTargetSelector,
     global_obs,
+    light_shared,
     task_allocation_obs,
     team_reward,
 )
 from tihdp.allocation.evidence import WeightEvidence
-from tihdp.config.schema import TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
+from tihdp.config.schema import TARGETS, TEAM_IDLE, MethodConfig, RewardConfig, ScriptedTeamConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
@@ -253,17 +254,22 @@ def team_targets(team: ScriptedTeam) -> tuple[torch.Tensor, torch.Tensor]:
 class HierarchicalEnv(Hierarchy):
     """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment.
 
-    ``targets="oracle"`` (``algo.targets``) replaces the method's selector with a :class:`TeamSelector`.
+    ``targets="oracle"`` (``algo.targets``) replaces the method's selector with a :class:`TeamSelector`, whose
+    team gives robots it has no push slot for no l* (``oracle_idle="stand"``) or a disc another robot pushes
+    (``"share"``; ``algo.oracle_idle``).
     """
 
     def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu", lo_gamma: float = 0.99,
-                 targets: str = "policy"):
+                 targets: str = "policy", oracle_idle: str = "stand"):
         if targets not in TARGETS:
             raise ValueError(f"targets must be one of {TARGETS} (got {targets!r})")
+        if oracle_idle not in TEAM_IDLE:
+            raise ValueError(f"oracle_idle must be one of {TEAM_IDLE} (got {oracle_idle!r})")
         self.targets = targets
+        self.oracle_idle = oracle_idle
         super().__init__(env.num_envs, env.task, method, device)
         if targets == "oracle":
-            self.selector = TeamSelector(ScriptedTeam(ScriptedTeamConfig(), env.physics))
+            self.selector = TeamSelector(ScriptedTeam(ScriptedTeamConfig(idle=oracle_idle), env.physics))
         self.env = env
         self.reward_cfg = reward
         self.lo_scales = control_scales(reward, env.physics, lo_gamma)
@@ -298,6 +304,7 @@ class HierarchicalEnv(Hierarchy):
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()
+        log["Train/light_shared"] = light_shared(self.target, self.has_target, self.state.object_class).float().mean()
         log.update(episode_log(out))
         self.last = commands
         if done.any():

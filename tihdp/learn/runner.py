@@ -182,6 +182,10 @@ class HierarchicalRunner:
         if env_targets != algo.targets:
             raise ValueError(f"algo.targets={algo.targets!r} but the env takes its targets from {env_targets!r}: "
                              f"build it with HierarchicalEnv(..., targets=cfg.algo.targets)")
+        env_idle = getattr(henv, "oracle_idle", "stand")
+        if algo.targets == "oracle" and env_idle != algo.oracle_idle:
+            raise ValueError(f"algo.oracle_idle={algo.oracle_idle!r} but the env's team gives idle robots "
+                             f"{env_idle!r}: build it with HierarchicalEnv(..., oracle_idle=cfg.algo.oracle_idle)")
         self.oracle = algo.targets == "oracle"  # the scripted team's targets: pi_hi neither acts nor learns
         self.writer = writer
         self.iteration = 0
