@@ -54,15 +54,15 @@ def _state(robots, discs, classes, delivered):
                           delivered=torch.tensor([delivered]))
 
 
-@pytest.mark.parametrize("idle", ["stand", "share"])
-def test_a_robot_without_a_slot_stands_or_shares_the_nearest_disc(idle, physics):
+@pytest.mark.parametrize("idle", ["stand", "share", "heavy"])
+def test_a_robot_without_a_slot_stands_shares_the_nearest_disc_or_goes_to_the_heavy_one(idle, physics):
     # three robots, one light disc left (the other delivered, the heavy one never a target): two have no slot
     state = _state(robots=[(0.0, 0.0), (0.0, 1.0), (0.0, 3.0)], discs=[(1.0, 0.0), (5.0, 5.0), (1.0, 3.2)],
                    classes=[0, 2, 0], delivered=[False, False, True])
     team = ScriptedTeam(ScriptedTeamConfig(idle=idle), physics)
     team.assign(state)
     assert team.target[0, 0] == 0  # the nearest robot takes the slot
-    assert team.target[0, 1:].tolist() == ([-1, -1] if idle == "stand" else [0, 0])
+    assert team.target[0, 1:].tolist() == {"stand": [-1, -1], "share": [0, 0], "heavy": [1, 1]}[idle]
     assert team.partner[0].tolist() == [-1, -1, -1] and not team.team[0].any()
 
 

@@ -324,7 +324,7 @@ def test_oracle_targets_need_an_oracle_env_and_no_actions():
             henv.select(torch.zeros(henv.num_agents, 3))
         with pytest.raises(ValueError, match=r"targets must be one of \('policy', 'oracle'\)"):
             HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="team")
-        with pytest.raises(ValueError, match=r"oracle_idle must be one of \('stand', 'share'\)"):
+        with pytest.raises(ValueError, match=r"oracle_idle must be one of \('stand', 'share', 'heavy'\)"):
             HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle_idle="help")
         cfg.algo.oracle_idle = "share"
         with pytest.raises(ValueError, match=r"algo\.oracle_idle='share' but the env's team gives idle robots 'stand'"):
@@ -333,11 +333,12 @@ def test_oracle_targets_need_an_oracle_env_and_no_actions():
         env.close()
 
 
-@pytest.mark.parametrize("idle", ["stand", "share"])
-def test_oracle_idle_robots_stand_or_share_and_sharing_is_logged(idle):
+@pytest.mark.parametrize("idle", ["stand", "share", "heavy"])
+def test_oracle_idle_robots_stand_share_or_go_heavy_and_it_is_logged(idle):
     """Three robots, one light disc and a heavy one: the team has one push slot. With ``algo.oracle_idle=stand``
-    the other two have no l* and nobody shares; with ``share`` all three pursue the light disc, and
-    ``Train/light_shared`` logs the robots on a light disc that another robot targets too."""
+    the other two have no l*; with ``share`` all three pursue the light disc; with ``heavy`` the two pursue the
+    heavy disc. ``Train/light_shared`` logs the robots on a light disc that another robot targets too,
+    ``Train/heavy_target`` those whose l* is heavy."""
     task = load_task("paper_2L1M1H_3R", objects={"light": 1, "medium": 0, "heavy": 1},
                      num_nearest_objects=2, episode_length=8)
     cfg = small_cfg(task, "tihdp")
@@ -350,7 +351,10 @@ def test_oracle_idle_robots_stand_or_share_and_sharing_is_logged(idle):
         _, _, _, extras = h.step(torch.zeros(h.num_agents, 1))
     finally:
         env.close()
+    shared, heavy = extras["log"]["Train/light_shared"], extras["log"]["Train/heavy_target"]
     if idle == "stand":
-        assert (h.has_target.sum(-1) == 1).all() and extras["log"]["Train/light_shared"] == 0.0
+        assert (h.has_target.sum(-1) == 1).all() and shared == 0.0 and heavy == 0.0
+    elif idle == "share":
+        assert (h.has_target & light).all() and shared == 1.0 and heavy == 0.0
     else:
-        assert (h.has_target & light).all() and extras["log"]["Train/light_shared"] == 1.0
+        assert h.has_target.all() and (light.sum(-1) == 1).all() and shared == 0.0 and heavy == pytest.approx(2 / 3)

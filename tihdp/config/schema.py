@@ -31,7 +31,7 @@ LO_RETURNS = ("episode", "target")
 TARGETS = ("policy", "oracle")
 """Where training takes l* from (``algo.targets``): pi_hi through the method's selector, or the scripted team."""
 
-TEAM_IDLE = ("stand", "share")
+TEAM_IDLE = ("stand", "share", "heavy")
 """What the scripted team does with a robot it has no push slot for (``policy.idle``, ``algo.oracle_idle``)."""
 
 
@@ -168,8 +168,9 @@ class ScriptedTeamConfig(ScriptedPolicyConfig):
     name: str = _f("scripted_team", "policy name", choices=("scripted_team",))
     spacing: float = _f(0.32, "m between the push lines of two robots abreast at a medium disc", gt=0.0)
     wait: bool = _f(True, "a robot lined up at a medium disc pushes only once its partner is lined up too")
-    idle: str = _f("stand", "a robot left without a push slot (fewer slots than robots): stand (no target) or share "
-                   "(the nearest undelivered transportable disc, another robot's target too)", choices=TEAM_IDLE)
+    idle: str = _f("stand", "a robot left without a push slot (fewer slots than robots): stand (no target), share "
+                   "(the nearest undelivered transportable disc, another robot's target too) or heavy (the nearest "
+                   "heavy disc, which no team moves)", choices=TEAM_IDLE)
 
 
 @dataclass
@@ -365,10 +366,11 @@ class AlgoConfig:
     """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md): a first stage or a
     probe of what PPO makes of eq 8 when the allocation is solved, not a method of the paper."""
     oracle_idle: str = _f("stand", "with targets=oracle, the l* of a robot the team has no push slot for: stand "
-                                   "(none) or share (the nearest undelivered transportable disc, which another "
-                                   "robot pushes)", choices=TEAM_IDLE)
-    """``share`` gives pi_lo the robot-steps where eq 8 pays two robots for one disc's progress, which pi_hi's
-    targets hold and the team's alone do not (docs/results.md, item 50)."""
+                                   "(none), share (the nearest undelivered transportable disc, which another "
+                                   "robot pushes) or heavy (the nearest heavy disc)", choices=TEAM_IDLE)
+    """``share`` and ``heavy`` give pi_lo two kinds of robot-steps that pi_hi's targets hold and the team's alone do
+    not: eq 8 paying two robots for one disc's progress, and a target that does not move (docs/results.md,
+    item 50)."""
 
     def check(self) -> list[tuple[str, str]]:
         if self.lo_returns == "target" and self.lo.network.recurrent:

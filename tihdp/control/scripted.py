@@ -323,14 +323,16 @@ class ScriptedTeam:
                 if i != i2 and k >= 0 and k2 >= 0 and slot_object[k] == slot_object[k2]:
                     partner[i] = i2
         self.partner[env] = torch.tensor(partner)
-        if self.cfg.idle == "share" and ids:
-            self._share(state, env, ids)
+        if self.cfg.idle == "share":
+            self._send_idle(state, env, ids)  # the undelivered transportable discs, which other robots push
+        elif self.cfg.idle == "heavy":
+            self._send_idle(state, env, torch.nonzero(state.object_class[env] == 2).flatten().tolist())
 
-    def _share(self, state: TransportState, env: int, ids: list[int]) -> None:
-        """``idle=share``: each robot left without a slot targets the nearest of the discs ``ids`` (undelivered,
-        transportable), which another robot already pushes; it pushes on the disc's centre line, with no partner."""
+    def _send_idle(self, state: TransportState, env: int, ids: list[int]) -> None:
+        """Each robot left without a slot targets the nearest of the discs ``ids`` (none: it stands), pushing on the
+        disc's centre line, with no partner."""
         idle = torch.nonzero(self.target[env] < 0).flatten()
-        if len(idle) == 0:
+        if len(idle) == 0 or not ids:
             return
         discs = torch.tensor(ids, dtype=torch.long)
         distance = torch.cdist(state.robot_pose[env, idle, :2], state.object_pos[env, discs])  # (idle, discs)

@@ -304,7 +304,9 @@ class HierarchicalEnv(Hierarchy):
         done = out.done
         log = {f"Reward/lo_{k}": v.mean() for k, v in lo_terms.items() if k != "total"}
         log["Reward/hi_team"] = r_hi.mean()
-        log["Train/light_shared"] = light_shared(self.target, self.has_target, self.state.object_class).float().mean()
+        classes = self.state.object_class
+        log["Train/light_shared"] = light_shared(self.target, self.has_target, classes).float().mean()
+        log["Train/heavy_target"] = (self.has_target & (torch.gather(classes, 1, self.target) == 2)).float().mean()
         log.update(episode_log(out))
         self.last = commands
         if done.any():
