@@ -15,6 +15,7 @@ hi:                       # task-allocation policy pi_hi
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # the run's first N updates leave the actor as it was (its critic learns)
   actor_normalizer: learn     # the actor's observation normaliser: learn | keep (the statistics loaded by init= or resume=)
+  frozen_actions: sampled     # while kept: sampled (as PPO acts) | deterministic (its most likely action, as at evaluation)
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
@@ -23,6 +24,7 @@ lo:                       # robot-control policy pi_lo
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # e.g. with init=<checkpoint> init_layers=[lo]: pi_lo's critic learns first
   actor_normalizer: learn     # keep: a loaded pi_lo's inputs stay scaled as it learned them
+  frozen_actions: sampled     # while kept: sampled | deterministic
 lo_returns: episode       # pi_lo's returns end at the episode's end (episode) or also where l* changes (target)
 targets: policy           # l* from pi_hi (policy, the paper) or the scripted team's assignment (oracle: pi_lo alone)
 oracle_idle: stand        # with targets=oracle, a robot the team has no push slot for: no l* (stand), a disc another robot pushes (share) or the heavy disc (heavy)

@@ -358,3 +358,27 @@ def test_oracle_idle_robots_stand_share_or_go_heavy_and_it_is_logged(idle):
         assert (h.has_target & light).all() and shared == 1.0 and heavy == 0.0
     else:
         assert h.has_target.all() and (light.sum(-1) == 1).all() and shared == 0.0 and heavy == pytest.approx(2 / 3)
+
+
+def test_a_kept_actor_acts_deterministically_with_frozen_actions():
+    """``frozen_actions=deterministic``: while ``actor_frozen_iterations`` keeps pi_lo, the env gets its most
+    likely action (what evaluation's deterministic forward gives), the rollout stores the sampled one; once the
+    actor learns, the env gets the samples again. A learning actor cannot be deterministic."""
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo.actor_frozen_iterations, cfg.algo.lo.frozen_actions = 1, "deterministic"
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    try:
+        obs = runner.henv.observe_lo()
+        acted = runner._act(runner.alg_lo, cfg.algo.lo, obs)
+        assert torch.equal(acted, runner.alg_lo.actor(obs))  # the deterministic forward
+        assert not torch.equal(acted, runner.alg_lo.transition.actions)  # 192 near-uniform draws, stored
+        runner.iteration = 1
+        assert torch.equal(runner._act(runner.alg_lo, cfg.algo.lo, obs), runner.alg_lo.transition.actions)
+    finally:
+        env.close()
+    bad = TrainConfig(task=task)
+    bad.algo.hi.frozen_actions = "deterministic"
+    with pytest.raises(ConfigError, match=r"algo\.hi\.frozen_actions: 'deterministic' applies while the actor is kept"):
+        check_rules(bad, "")

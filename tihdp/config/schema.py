@@ -306,10 +306,19 @@ class LayerConfig:
                                         "when the run starts, from init= or resume=)", choices=("learn", "keep"))
     """``keep`` for a loaded actor whose inputs would otherwise be rescaled under it as the rollouts' distribution
     moves the running statistics (docs/method.md)."""
+    frozen_actions: str = _f("sampled", "how the actor acts in training while actor_frozen_iterations keeps it: "
+                                        "sampled (as PPO acts) or deterministic (its most likely action, as at "
+                                        "evaluation)", choices=("sampled", "deterministic"))
+    """``deterministic`` asks what the other layer learns under a fixed policy without its sampling noise
+    (docs/results.md, item 50); the rollouts still store the sampled actions, which the frozen actor's update,
+    undone after each iteration, is all that reads."""
 
     def check(self) -> list[tuple[str, str]]:
         if self.actor_normalizer == "keep" and not self.network.obs_normalization:
             return [("actor_normalizer", "'keep' needs network.obs_normalization=true")]
+        if self.frozen_actions == "deterministic" and self.actor_frozen_iterations == 0:
+            return [("frozen_actions", "'deterministic' applies while the actor is kept: give "
+                                       "actor_frozen_iterations > 0 too")]
         return []
 
 

@@ -208,13 +208,13 @@ class HierarchicalRunner:
             if self.oracle:
                 h.select(None)
             elif t % interval == 0:  # pi_hi decides for every env (see _decision_step for what it is paid)
-                h.select(self.alg_hi.act(obs_hi), everyone)
+                h.select(self._act(self.alg_hi, self.cfg.algo.hi, obs_hi), everyone)
                 hi_reward, hi_done, hi_time_out = None, None, None
             else:
                 h.select(None, nobody)
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
-            a_lo = self.alg_lo.act(h.observe_lo())
+            a_lo = self._act(self.alg_lo, self.cfg.algo.lo, h.observe_lo())
             acted_for = (h.target.clone(), h.has_target.clone()) if per_target else None
             r_hi, r_lo, dones, extras = h.step(a_lo)
             if per_target:
@@ -241,6 +241,15 @@ class HierarchicalRunner:
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
+
+    def _act(self, alg, layer, obs) -> torch.Tensor:
+        """``alg.act``: a sampled action, stored with its transition; while the layer's actor is kept with
+        ``frozen_actions=deterministic``, the env gets the actor's most likely action instead."""
+        actions = alg.act(obs)
+        if layer.frozen_actions == "deterministic" and self.iteration < layer.actor_frozen_iterations:
+            dist = alg.actor.distribution
+            return dist.deterministic_output(dist.params[0])
+        return actions
 
     def _end_lo_returns(self, target: torch.Tensor, has_target: torch.Tensor, dones: torch.Tensor) -> torch.Tensor:
         """``algo.lo_returns=target``: where pi_hi has just changed a robot's l* (or left it none), the last stored
