@@ -27,7 +27,9 @@ lo:                       # robot-control policy pi_lo
   frozen_actions: sampled     # while kept: sampled | deterministic
 lo_returns: episode       # pi_lo's returns end at the episode's end (episode) or also where l* changes (target)
 targets: policy           # l* from pi_hi (policy, the paper) or the scripted team's assignment (oracle: pi_lo alone)
-oracle_idle: stand        # with targets=oracle, a robot the team has no push slot for: no l* (stand), a disc another robot pushes (share) or the heavy disc (heavy)
+oracle:                   # with targets=oracle, probes beside the team's rule (docs/method.md); the defaults change nothing
+  idle: stand             # a robot the team has no push slot for: no l* (stand), a disc another robot pushes (share) or the heavy disc (heavy)
+  heavy_robots: 0         # robots (nearest to a heavy disc) whose l* is the nearest heavy disc
 reward:                   # scales of eqs 7-9 (docs/method.md: the paper's 1:1:1 lets PPO farm the approach bonus)
   team_progress: 10.0     # eq 7, pi_hi
   progress: 10.0          # r_{l*} in eq 8

@@ -8,3 +8,4 @@ lateral_tolerance: 0.08  # m off the push line above which the robot backs off a
 spacing: 0.32            # m between the push lines of two robots abreast (chassis 0.306 m wide)
 wait: true               # a robot lined up at a medium disc pushes only once its partner is lined up too
 idle: stand              # a robot left without a push slot: stands (stand), pushes the nearest disc another robot pushes (share) or the nearest heavy disc (heavy)
+heavy_robots: 0          # robots (nearest to a heavy disc) sent to it before the rest are assigned

@@ -31,6 +31,6 @@ def make_runner(task, method, log_dir=None, cfg: TrainConfig | None = None, env_
     cfg = cfg or small_cfg(task, method)
     env = TransportVecEnv(task, cfg.physics, num_envs=cfg.algo.num_envs, num_workers=0, seed=env_seed)
     return HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets=cfg.algo.targets,
-                                              oracle_idle=cfg.algo.oracle_idle), cfg,
+                                              oracle=cfg.algo.oracle), cfg,
                               log_dir=log_dir,
                               writer=writer), env

@@ -10,7 +10,7 @@ import torch
 from learn_helpers import make_runner, small_cfg
 
 from tihdp.config import load_algo, load_physics, load_task
-from tihdp.config.schema import MethodConfig, TrainConfig
+from tihdp.config.schema import MethodConfig, OracleConfig, TrainConfig
 from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv
 from tihdp.learn.runner import HierarchicalRunner, UpdateThreads, next_learning_rate, update_kl
@@ -324,10 +324,11 @@ def test_oracle_targets_need_an_oracle_env_and_no_actions():
             henv.select(torch.zeros(henv.num_agents, 3))
         with pytest.raises(ValueError, match=r"targets must be one of \('policy', 'oracle'\)"):
             HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="team")
-        with pytest.raises(ValueError, match=r"oracle_idle must be one of \('stand', 'share', 'heavy'\)"):
-            HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle_idle="help")
-        cfg.algo.oracle_idle = "share"
-        with pytest.raises(ValueError, match=r"algo\.oracle_idle='share' but the env's team gives idle robots 'stand'"):
+        with pytest.raises(ValueError, match=r"oracle\.idle must be one of \('stand', 'share', 'heavy'\)"):
+            HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle=OracleConfig(idle="help"))
+        cfg.algo.oracle.idle = "share"
+        with pytest.raises(ValueError, match=r"algo\.oracle=OracleConfig\(idle='share', heavy_robots=0\) but the env's "
+                                             r"team follows OracleConfig\(idle='stand'"):
             HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle"), cfg)
     finally:
         env.close()
@@ -335,7 +336,7 @@ def test_oracle_targets_need_an_oracle_env_and_no_actions():
 
 @pytest.mark.parametrize("idle", ["stand", "share", "heavy"])
 def test_oracle_idle_robots_stand_share_or_go_heavy_and_it_is_logged(idle):
-    """Three robots, one light disc and a heavy one: the team has one push slot. With ``algo.oracle_idle=stand``
+    """Three robots, one light disc and a heavy one: the team has one push slot. With ``algo.oracle.idle=stand``
     the other two have no l*; with ``share`` all three pursue the light disc; with ``heavy`` the two pursue the
     heavy disc. ``Train/light_shared`` logs the robots on a light disc that another robot targets too,
     ``Train/heavy_target`` those whose l* is heavy."""
@@ -344,7 +345,7 @@ def test_oracle_idle_robots_stand_share_or_go_heavy_and_it_is_logged(idle):
     cfg = small_cfg(task, "tihdp")
     env = TransportVecEnv(task, cfg.physics, num_envs=2, num_workers=0, seed=1)
     try:
-        h = HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle_idle=idle)
+        h = HierarchicalEnv(env, cfg.method, cfg.algo.reward, targets="oracle", oracle=OracleConfig(idle=idle))
         h.observe_hi()
         h.select(None)
         light = torch.gather(h.state.object_class, 1, h.target) == 0
@@ -382,3 +383,9 @@ def test_a_kept_actor_acts_deterministically_with_frozen_actions():
     bad.algo.hi.frozen_actions = "deterministic"
     with pytest.raises(ConfigError, match=r"algo\.hi\.frozen_actions: 'deterministic' applies while the actor is kept"):
         check_rules(bad, "")
+
+
+def test_oracle_config_builds_its_team():
+    team = OracleConfig(idle="share", heavy_robots=2).team()
+    assert (team.idle, team.heavy_robots, team.name) == ("share", 2, "scripted_team")
+    assert OracleConfig().team() == type(team)()  # the defaults are the team's own rule

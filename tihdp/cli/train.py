@@ -186,7 +186,7 @@ def _main(cfg: DictConfig) -> None:
     writer = None
     try:
         henv = HierarchicalEnv(env, run.method, algo.reward, device=run.device, lo_gamma=algo.lo.ppo.gamma,
-                               targets=algo.targets, oracle_idle=algo.oracle_idle)
+                               targets=algo.targets, oracle=algo.oracle)
         runner = HierarchicalRunner(henv, run, log_dir=str(run_dir))
         if saved is not None:
             runner.load(saved)

@@ -32,7 +32,7 @@ TARGETS = ("policy", "oracle")
 """Where training takes l* from (``algo.targets``): pi_hi through the method's selector, or the scripted team."""
 
 TEAM_IDLE = ("stand", "share", "heavy")
-"""What the scripted team does with a robot it has no push slot for (``policy.idle``, ``algo.oracle_idle``)."""
+"""What the scripted team does with a robot it has no push slot for (``policy.idle``, ``algo.oracle.idle``)."""
 
 
 def saved_targets(config: dict) -> str:
@@ -171,6 +171,8 @@ class ScriptedTeamConfig(ScriptedPolicyConfig):
     idle: str = _f("stand", "a robot left without a push slot (fewer slots than robots): stand (no target), share "
                    "(the nearest undelivered transportable disc, another robot's target too) or heavy (the nearest "
                    "heavy disc, which no team moves)", choices=TEAM_IDLE)
+    heavy_robots: int = _f(0, "robots (those nearest to a heavy disc) sent to the nearest heavy disc before the rest "
+                              "are assigned; 0: none, the team's own rule", ge=0)
 
 
 @dataclass
@@ -350,6 +352,22 @@ class RewardConfig:
 
 
 @dataclass
+class OracleConfig:
+    """With ``algo.targets=oracle``: probes that give pi_lo, under the scripted team's targets, kinds of targets
+    that pi_hi's hold and the team's alone do not (docs/results.md, item 50). The defaults are the team's rule."""
+
+    idle: str = _f("stand", "the l* of a robot the team has no push slot for: stand (none), share (the nearest "
+                            "undelivered transportable disc, which another robot pushes) or heavy (the nearest "
+                            "heavy disc)", choices=TEAM_IDLE)
+    heavy_robots: int = _f(0, "robots (those nearest to a heavy disc) whose l* is the nearest heavy disc, a target "
+                              "that never moves, before the rest are assigned", ge=0)
+
+    def team(self) -> ScriptedTeamConfig:
+        """The scripted team these targets come from."""
+        return ScriptedTeamConfig(idle=self.idle, heavy_robots=self.heavy_robots)
+
+
+@dataclass
 class AlgoConfig:
     """MAPPO for both layers, trained synchronously (the Hydra group ``algo``)."""
 
@@ -374,12 +392,8 @@ class AlgoConfig:
                                 "neither acts nor learns)", choices=TARGETS)
     """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md): a first stage or a
     probe of what PPO makes of eq 8 when the allocation is solved, not a method of the paper."""
-    oracle_idle: str = _f("stand", "with targets=oracle, the l* of a robot the team has no push slot for: stand "
-                                   "(none), share (the nearest undelivered transportable disc, which another "
-                                   "robot pushes) or heavy (the nearest heavy disc)", choices=TEAM_IDLE)
-    """``share`` and ``heavy`` give pi_lo two kinds of robot-steps that pi_hi's targets hold and the team's alone do
-    not: eq 8 paying two robots for one disc's progress, and a target that does not move (docs/results.md,
-    item 50)."""
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+    """What the team's targets hold besides its own rule (``algo.oracle.*``); the defaults change nothing."""
 
     def check(self) -> list[tuple[str, str]]:
         if self.lo_returns == "target" and self.lo.network.recurrent:

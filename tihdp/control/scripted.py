@@ -309,12 +309,18 @@ class ScriptedTeam:
         u, u_perp = _push_axes(disc, goal)
         behind = _standoff_distance(self.cfg, self.disc_radius)
         spot = disc + torch.tensor(slot_offset).unsqueeze(-1) * u_perp - u * behind  # (S, 2) where each slot starts
+        num_robots = len(state.robot_pose[env])
         distance = torch.cdist(state.robot_pose[env, :, :2], spot).numpy() if slot_object else np.zeros((0, 0))
+        distance = distance.reshape(num_robots, len(slot_object))
         ids = sorted(set(slot_object))
         dense = np.array([ids.index(j) for j in slot_object], dtype=int)
         counts = np.array([slot_object.count(j) for j in ids], dtype=int)
-        slot = team_assignment(distance.reshape(len(state.robot_pose[env]), len(slot_object)), dense, counts)
+        heavy, to_heavy = self._heavy_robots(state, env)
+        rest = [i for i in range(num_robots) if i not in to_heavy]
+        slot = np.full(num_robots, -1)
+        slot[rest] = team_assignment(distance[rest], dense, counts)
         self.target[env] = torch.tensor([slot_object[k] if k >= 0 else -1 for k in slot.tolist()])
+        self.target[env, to_heavy] = torch.tensor(heavy, dtype=torch.long)
         self.offset[env] = torch.tensor([slot_offset[k] if k >= 0 else 0.0 for k in slot.tolist()])
         self.team[env] = torch.tensor([k >= 0 and counts[dense[k]] > 1 for k in slot.tolist()])
         partner = [-1] * len(slot)
@@ -327,6 +333,17 @@ class ScriptedTeam:
             self._send_idle(state, env, ids)  # the undelivered transportable discs, which other robots push
         elif self.cfg.idle == "heavy":
             self._send_idle(state, env, torch.nonzero(state.object_class[env] == 2).flatten().tolist())
+
+    def _heavy_robots(self, state: TransportState, env: int) -> tuple[list[int], list[int]]:
+        """``heavy_robots``: the robots nearest to a heavy disc, as many as asked for (at most all), and the heavy
+        disc nearest to each. Empty lists when there is none or none is asked for."""
+        heavy_ids = torch.nonzero(state.object_class[env] == 2).flatten()
+        if self.cfg.heavy_robots == 0 or len(heavy_ids) == 0:
+            return [], []
+        distance = torch.cdist(state.robot_pose[env, :, :2], state.object_pos[env, heavy_ids])  # (N, heavy)
+        nearest, which = distance.min(1)
+        robots = torch.argsort(nearest)[: self.cfg.heavy_robots]
+        return heavy_ids[which[robots]].tolist(), robots.tolist()
 
     def _send_idle(self, state: TransportState, env: int, ids: list[int]) -> None:
         """Each robot left without a slot targets the nearest of the discs ``ids`` (none: it stands), pushing on the

@@ -30,7 +30,7 @@ from tihdp.allocation import (
     team_reward,
 )
 from tihdp.allocation.evidence import WeightEvidence
-from tihdp.config.schema import TARGETS, TEAM_IDLE, MethodConfig, RewardConfig, ScriptedTeamConfig
+from tihdp.config.schema import TARGETS, TEAM_IDLE, MethodConfig, OracleConfig, RewardConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
@@ -255,21 +255,21 @@ class HierarchicalEnv(Hierarchy):
     """:class:`Hierarchy` driving a ``TransportVecEnv`` (or ``ManiSkillVecEnv``): the learners' environment.
 
     ``targets="oracle"`` (``algo.targets``) replaces the method's selector with a :class:`TeamSelector`, whose
-    team gives robots it has no push slot for no l* (``oracle_idle="stand"``) or a disc another robot pushes
-    (``"share"``; ``algo.oracle_idle``).
+    team follows ``oracle`` (``algo.oracle``: what it does with robots it has no push slot for, and how many it
+    sends to a heavy disc; the defaults are its own rule).
     """
 
     def __init__(self, env, method: MethodConfig, reward: RewardConfig, device: str = "cpu", lo_gamma: float = 0.99,
-                 targets: str = "policy", oracle_idle: str = "stand"):
+                 targets: str = "policy", oracle: OracleConfig | None = None):
         if targets not in TARGETS:
             raise ValueError(f"targets must be one of {TARGETS} (got {targets!r})")
-        if oracle_idle not in TEAM_IDLE:
-            raise ValueError(f"oracle_idle must be one of {TEAM_IDLE} (got {oracle_idle!r})")
+        self.oracle = oracle if oracle is not None else OracleConfig()
+        if self.oracle.idle not in TEAM_IDLE:
+            raise ValueError(f"oracle.idle must be one of {TEAM_IDLE} (got {self.oracle.idle!r})")
         self.targets = targets
-        self.oracle_idle = oracle_idle
         super().__init__(env.num_envs, env.task, method, device)
         if targets == "oracle":
-            self.selector = TeamSelector(ScriptedTeam(ScriptedTeamConfig(idle=oracle_idle), env.physics))
+            self.selector = TeamSelector(ScriptedTeam(self.oracle.team(), env.physics))
         self.env = env
         self.reward_cfg = reward
         self.lo_scales = control_scales(reward, env.physics, lo_gamma)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tihdp.config.schema import TrainConfig
+from tihdp.config.schema import OracleConfig, TrainConfig
 from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
 from tihdp.learn.models import build_ppo
@@ -182,10 +182,10 @@ class HierarchicalRunner:
         if env_targets != algo.targets:
             raise ValueError(f"algo.targets={algo.targets!r} but the env takes its targets from {env_targets!r}: "
                              f"build it with HierarchicalEnv(..., targets=cfg.algo.targets)")
-        env_idle = getattr(henv, "oracle_idle", "stand")
-        if algo.targets == "oracle" and env_idle != algo.oracle_idle:
-            raise ValueError(f"algo.oracle_idle={algo.oracle_idle!r} but the env's team gives idle robots "
-                             f"{env_idle!r}: build it with HierarchicalEnv(..., oracle_idle=cfg.algo.oracle_idle)")
+        env_oracle = getattr(henv, "oracle", OracleConfig())
+        if algo.targets == "oracle" and env_oracle != algo.oracle:
+            raise ValueError(f"algo.oracle={algo.oracle} but the env's team follows {env_oracle}: build it with "
+                             f"HierarchicalEnv(..., oracle=cfg.algo.oracle)")
         self.oracle = algo.targets == "oracle"  # the scripted team's targets: pi_hi neither acts nor learns
         self.writer = writer
         self.iteration = 0
