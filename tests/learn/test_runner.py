@@ -389,3 +389,33 @@ def test_oracle_config_builds_its_team():
     team = OracleConfig(idle="share", heavy_robots=2).team()
     assert (team.idle, team.heavy_robots, team.name) == ("share", 2, "scripted_team")
     assert OracleConfig().team() == type(team)()  # the defaults are the team's own rule
+
+
+@pytest.mark.parametrize("mode", ["learn", "skip"])
+def test_heavy_targets_can_be_kept_out_of_pi_los_policy_gradient(mode):
+    """``algo.lo_heavy_targets=skip``: the robot-steps whose l* is the heavy disc (here robot-steps of the robot the
+    team sends there, ``algo.oracle.heavy_robots=1``) get advantage 0 after normalisation, every other one keeps its
+    own; ``learn`` (the paper) leaves them alone."""
+    task = load_task("paper_2L1M1H_3R", episode_length=12)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.targets, cfg.algo.oracle.heavy_robots, cfg.algo.lo_heavy_targets = "oracle", 1, mode
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    h, heavy = runner.henv, []
+    step = h.step
+
+    def recording(actions):
+        heavy.append(h._flat(torch.gather(h.state.object_class, 1, h.target) == 2))
+        return step(actions)
+
+    h.step = recording
+    try:
+        with torch.inference_mode():
+            runner._collect(h.observe_hi())
+    finally:
+        env.close()
+    advantages = runner.alg_lo.storage.advantages.squeeze(-1)  # (T, agents)
+    mask = torch.stack(heavy)
+    assert mask.float().mean() == pytest.approx(1 / 3)  # one robot of three, every step
+    assert ((advantages[mask] == 0).all()) == (mode == "skip")
+    assert (advantages[~mask] != 0).all()

@@ -392,6 +392,13 @@ class AlgoConfig:
                                 "neither acts nor learns)", choices=TARGETS)
     """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md): a first stage or a
     probe of what PPO makes of eq 8 when the allocation is solved, not a method of the paper."""
+    lo_heavy_targets: str = _f("learn", "pi_lo's policy gradient on the robot-steps whose l* is a heavy disc: learn "
+                                        "(plain MAPPO, the paper) or skip (their advantages set to 0 after "
+                                        "normalisation; reads the weight classes, as the centralised critic does)",
+                                choices=("learn", "skip"))
+    """``skip`` keeps the samples of a target that does not move out of pi_lo's actor update, the ones that take a
+    good pi_lo apart beside a trained pi_hi (docs/results.md, item 50); its critic still learns from them. Not in
+    the paper."""
     oracle: OracleConfig = field(default_factory=OracleConfig)
     """What the team's targets hold besides its own rule (``algo.oracle.*``); the defaults change nothing."""
 

@@ -201,6 +201,7 @@ class HierarchicalRunner:
         h, n = self.henv, self.henv.num_robots
         logs: dict[str, list] = {}
         per_target = self.cfg.algo.lo_returns == "target"
+        skip_heavy, heavy_steps = self.cfg.algo.lo_heavy_targets == "skip", []
         previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
         interval = self.hi_interval
         everyone, nobody = torch.ones(h.num_envs, dtype=torch.bool), torch.zeros(h.num_envs, dtype=torch.bool)
@@ -215,6 +216,9 @@ class HierarchicalRunner:
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self._act(self.alg_lo, self.cfg.algo.lo, h.observe_lo())
+            if skip_heavy:  # l* of this step is a heavy disc: no policy gradient from it (algo.lo_heavy_targets)
+                heavy = h.has_target & (torch.gather(h.state.object_class, 1, h.target) == 2)
+                heavy_steps.append(h._flat(heavy))
             acted_for = (h.target.clone(), h.has_target.clone()) if per_target else None
             r_hi, r_lo, dones, extras = h.step(a_lo)
             if per_target:
@@ -240,6 +244,9 @@ class HierarchicalRunner:
             self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
+        if skip_heavy:
+            advantages = self.alg_lo.storage.advantages  # (T, agents, 1), normalised over the rollout
+            advantages[torch.stack(heavy_steps).to(advantages.device).unsqueeze(-1)] = 0.0
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
 
     def _act(self, alg, layer, obs) -> torch.Tensor:
