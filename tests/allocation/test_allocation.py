@@ -321,3 +321,14 @@ def test_allocation_imports_neither_learn_nor_the_simulator():
     code = ("import sys, tihdp.allocation; bad = [m for m in sys.modules if m.startswith(('tihdp.learn', 'sapien',"
             " 'mani_skill', 'tihdp.sim.vec', 'tihdp.sim.task'))]; assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_light_shared_and_heavy_targeted_read_the_targets_per_env():
+    from tihdp.allocation import heavy_targeted, light_shared
+
+    classes = torch.tensor([[0, 0, 2], [0, 1, 2]])  # env 0: two light and a heavy disc; env 1: light, medium, heavy
+    target = torch.tensor([[0, 0, 2, 1], [1, 1, 0, 0]])  # four robots per env
+    has = torch.tensor([[True, True, True, True], [True, True, True, False]])
+    # env 0: robots 0 and 1 share light disc 0; env 1: two robots on the medium disc (not light), robot 3 has no l*
+    assert light_shared(target, has, classes).tolist() == [[True, True, False, False], [False, False, False, False]]
+    assert heavy_targeted(target, has, classes).tolist() == [[False, False, True, False], [False] * 4]

@@ -20,6 +20,7 @@ from tihdp.allocation.selection import (
     GlobalPickSelector,
     LocalPickSelector,
     PriorityTargetSelector,
+    heavy_targeted,
     light_shared,
     split_priority_bits,
 )
@@ -30,6 +31,7 @@ __all__ = [
     "PriorityTargetSelector",
     "global_obs",
     "global_obs_dim",
+    "heavy_targeted",
     "light_shared",
     "nearest_robots",
     "nearest_untransported",

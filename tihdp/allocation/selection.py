@@ -48,6 +48,14 @@ def light_shared(target: torch.Tensor, has_target: torch.Tensor, object_class: t
     return light & (same.sum(-1) > 1)
 
 
+def heavy_targeted(target: torch.Tensor, has_target: torch.Tensor, object_class: torch.Tensor) -> torch.Tensor:
+    """Robots whose l* is a heavy disc, which no team moves. A diagnostic; it reads the weight classes.
+
+    Shapes: target, has_target (..., N); object_class (..., M) -> (..., N), bool.
+    """
+    return has_target & (torch.gather(object_class, -1, target) == 2)
+
+
 def _any_left(state) -> torch.Tensor:
     """Whether some object is still untransported, per robot. Shape: (B, N) bool."""
     b, n = state.robot_pose.shape[:2]

@@ -396,9 +396,9 @@ class AlgoConfig:
                                         "(plain MAPPO, the paper) or skip (their advantages set to 0 after "
                                         "normalisation; reads the weight classes, as the centralised critic does)",
                                 choices=("learn", "skip"))
-    """``skip`` keeps the samples of a target that does not move out of pi_lo's actor update, the ones that take a
-    good pi_lo apart beside a trained pi_hi (docs/results.md, item 50); its critic still learns from them. Not in
-    the paper."""
+    """``skip`` keeps the samples of a target that does not move out of pi_lo's actor update; its critic still
+    learns from them. A probe (docs/results.md, item 50: it halves what one robot kept on the heavy disc does to
+    pi_lo under the team's targets, and does not help beside a trained pi_hi). Not in the paper."""
     oracle: OracleConfig = field(default_factory=OracleConfig)
     """What the team's targets hold besides its own rule (``algo.oracle.*``); the defaults change nothing."""
 

@@ -25,6 +25,7 @@ from tihdp.allocation import (
     LocalPickSelector,
     PriorityTargetSelector,
     global_obs,
+    heavy_targeted,
     light_shared,
     task_allocation_obs,
     team_reward,
@@ -306,7 +307,7 @@ class HierarchicalEnv(Hierarchy):
         log["Reward/hi_team"] = r_hi.mean()
         classes = self.state.object_class
         log["Train/light_shared"] = light_shared(self.target, self.has_target, classes).float().mean()
-        log["Train/heavy_target"] = (self.has_target & (torch.gather(classes, 1, self.target) == 2)).float().mean()
+        log["Train/heavy_target"] = heavy_targeted(self.target, self.has_target, classes).float().mean()
         log.update(episode_log(out))
         self.last = commands
         if done.any():

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from tihdp.allocation import heavy_targeted
 from tihdp.config.schema import OracleConfig, TrainConfig
 from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
@@ -217,8 +218,7 @@ class HierarchicalRunner:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self._act(self.alg_lo, self.cfg.algo.lo, h.observe_lo())
             if skip_heavy:  # l* of this step is a heavy disc: no policy gradient from it (algo.lo_heavy_targets)
-                heavy = h.has_target & (torch.gather(h.state.object_class, 1, h.target) == 2)
-                heavy_steps.append(h._flat(heavy))
+                heavy_steps.append(h._flat(heavy_targeted(h.target, h.has_target, h.state.object_class)))
             acted_for = (h.target.clone(), h.has_target.clone()) if per_target else None
             r_hi, r_lo, dones, extras = h.step(a_lo)
             if per_target:
