@@ -35,6 +35,19 @@ TEAM_IDLE = ("stand", "share", "heavy")
 """What the scripted team does with a robot it has no push slot for (``policy.idle``, ``algo.oracle.idle``)."""
 
 
+def _team_idle():
+    """``idle`` of the scripted team, as ``policy.idle`` and ``algo.oracle.idle`` (one definition for both)."""
+    return _f("stand", "a robot the scripted team has no push slot for (fewer slots than robots): stand (no target), "
+                       "share (the nearest undelivered transportable disc, which another robot pushes) or heavy (the "
+                       "nearest heavy disc, which no team moves)", choices=TEAM_IDLE)
+
+
+def _team_heavy_robots():
+    """``heavy_robots`` of the scripted team, as ``policy.heavy_robots`` and ``algo.oracle.heavy_robots``."""
+    return _f(0, "robots (those nearest to a heavy disc) whose target is the nearest heavy disc, assigned before the "
+                 "rest; 0: none, the team's own rule", ge=0)
+
+
 def saved_targets(config: dict) -> str:
     """``algo.targets`` of a checkpoint's stored config: ``policy`` for one saved before the field existed."""
     return config["algo"].get("targets", "policy")
@@ -168,11 +181,8 @@ class ScriptedTeamConfig(ScriptedPolicyConfig):
     name: str = _f("scripted_team", "policy name", choices=("scripted_team",))
     spacing: float = _f(0.32, "m between the push lines of two robots abreast at a medium disc", gt=0.0)
     wait: bool = _f(True, "a robot lined up at a medium disc pushes only once its partner is lined up too")
-    idle: str = _f("stand", "a robot left without a push slot (fewer slots than robots): stand (no target), share "
-                   "(the nearest undelivered transportable disc, another robot's target too) or heavy (the nearest "
-                   "heavy disc, which no team moves)", choices=TEAM_IDLE)
-    heavy_robots: int = _f(0, "robots (those nearest to a heavy disc) sent to the nearest heavy disc before the rest "
-                              "are assigned; 0: none, the team's own rule", ge=0)
+    idle: str = _team_idle()
+    heavy_robots: int = _team_heavy_robots()
 
 
 @dataclass
@@ -356,11 +366,8 @@ class OracleConfig:
     """With ``algo.targets=oracle``: probes that give pi_lo, under the scripted team's targets, kinds of targets
     that pi_hi's hold and the team's alone do not (docs/results.md, item 50). The defaults are the team's rule."""
 
-    idle: str = _f("stand", "the l* of a robot the team has no push slot for: stand (none), share (the nearest "
-                            "undelivered transportable disc, which another robot pushes) or heavy (the nearest "
-                            "heavy disc)", choices=TEAM_IDLE)
-    heavy_robots: int = _f(0, "robots (those nearest to a heavy disc) whose l* is the nearest heavy disc, a target "
-                              "that never moves, before the rest are assigned", ge=0)
+    idle: str = _team_idle()
+    heavy_robots: int = _team_heavy_robots()
 
     def team(self) -> ScriptedTeamConfig:
         """The scripted team these targets come from."""
