@@ -26,7 +26,7 @@ lo:                       # robot-control policy pi_lo
   actor_normalizer: learn     # keep: a loaded pi_lo's inputs stay scaled as it learned them
   frozen_actions: sampled     # while kept: sampled | deterministic
 lo_returns: episode       # pi_lo's returns end at the episode's end (episode) or also where l* changes (target)
-lo_heavy_targets: learn   # pi_lo's policy gradient on steps whose l* is heavy: learn (the paper) | skip (advantages 0; reads the weights)
+lo_heavy_targets: learn   # pi_lo's policy gradient on steps whose l* is heavy: learn (the paper) | skip (advantages 0; reads the weights) | skip_understaffed (also a lone robot's medium disc)
 targets: policy           # l* from pi_hi (policy, the paper) or the scripted team's assignment (oracle: pi_lo alone)
 oracle:                   # with targets=oracle, probes beside the team's rule (docs/method.md); the defaults change nothing
   idle: stand             # a robot the team has no push slot for: no l* (stand), a disc another robot pushes (share) or the heavy disc (heavy)

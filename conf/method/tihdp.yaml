@@ -12,3 +12,4 @@ evidence_contact: 0.45 # m, centre distance at which a robot touches a disc (wei
 evidence_still_speed: 0.02  # m/s, a disc slower than this stands still (weight evidence only)
 evidence_steps: 20     # counts are divided by this and capped at 1 (weight evidence only)
 observe_priority: false # o_hi + 2 features per object slot: robot i's priority of the disc, 1 if it is l* (not in the paper; docs/method.md)
+lo_critic_target: false # pi_lo's critic + l*'s row of the global state (not in the paper; docs/method.md)

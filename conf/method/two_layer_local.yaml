@@ -10,3 +10,4 @@ evidence_contact: 0.45 # m, centre distance at which a robot touches a disc (wei
 evidence_still_speed: 0.02  # m/s, a disc slower than this stands still (weight evidence only)
 evidence_steps: 20     # counts are divided by this and capped at 1 (weight evidence only)
 observe_priority: false # eq 5's priorities in o_hi; the local pick keeps none (docs/method.md)
+lo_critic_target: false # pi_lo's critic + l*'s row of the global state (not in the paper; docs/method.md)

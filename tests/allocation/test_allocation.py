@@ -332,3 +332,17 @@ def test_light_shared_and_heavy_targeted_read_the_targets_per_env():
     # env 0: robots 0 and 1 share light disc 0; env 1: two robots on the medium disc (not light), robot 3 has no l*
     assert light_shared(target, has, classes).tolist() == [[True, True, False, False], [False, False, False, False]]
     assert heavy_targeted(target, has, classes).tolist() == [[False, False, True, False], [False] * 4]
+
+
+def test_understaffed_marks_a_heavy_disc_and_a_medium_disc_with_one_robot():
+    from tihdp.allocation import understaffed
+
+    classes = torch.tensor([[0, 1, 2], [0, 1, 2], [0, 1, 2]])  # light, medium, heavy in every env
+    target = torch.tensor([[1, 1, 0], [1, 0, 2], [1, 1, 1]])
+    has = torch.tensor([[True, True, True], [True, True, True], [True, False, True]])
+    # env 0: two on the medium disc (movable); env 1: one on the medium, one on the heavy disc; env 2: robot 1 has
+    # no l* (its stale target 1 does not count), so robots 0 and 2 are the medium disc's two
+    assert understaffed(target, has, classes).tolist() == [[False, False, False], [True, False, True],
+                                                           [False, False, False]]
+    has[2, 2] = False  # now robot 0 is alone on it
+    assert understaffed(target, has, classes).tolist()[2] == [True, False, False]

@@ -47,7 +47,7 @@ def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_d
     r = train([*SMALL, "task.objects.light=2", "init=first", "algo.max_iterations=1", "hydra.run.dir=second"], tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     assert ("initialised from first/model_1.pt (method=tihdp task=tiny): hi actor, lo actor; "
-            "fresh (global state differs): hi critic, lo critic") in r.stdout
+            "fresh (critic input differs): hi critic, lo critic") in r.stdout
     assert (tmp_path / "second" / "model_1.pt").exists()  # a new run: iteration 1 of its own
 
     r = train([*SMALL, "task.objects.light=2", "task.num_nearest_objects=2", "init=first", "hydra.run.dir=third"],
@@ -64,7 +64,7 @@ def test_init_starts_a_new_run_from_another_scenarios_weights_and_refuses_what_d
                "algo.max_iterations=1", "hydra.run.dir=lo_only"], tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     assert ("initialised from first/model_1.pt (method=tihdp task=tiny): lo actor; fresh (not in init_layers): "
-            "hi actor, hi critic; fresh (global state differs): lo critic") in r.stdout
+            "hi actor, hi critic; fresh (critic input differs): lo critic") in r.stdout
 
     for args, message in ((["init=first", "init_layers=[lo,mid]"], "must be [hi], [lo] or [hi,lo] (got [lo, mid])"),
                           (["init_layers=[lo]"], "chooses the layers that init= loads; give init= too")):

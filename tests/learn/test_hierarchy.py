@@ -369,3 +369,36 @@ def test_clipped_value_loss_reaches_each_layer_s_ppo(tmp_path):
     runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
     assert runner.alg_hi.use_clipped_value_loss is True and runner.alg_lo.use_clipped_value_loss is False
     env.close()
+
+
+def test_lo_critic_target_gives_pi_los_critic_its_targets_row_and_leaves_the_actor_alone():
+    """``method.lo_critic_target``: pi_lo's critic input ends with l*'s object row of the global state (its mass
+    among it), zeros for a robot without l*; the actor's input and the rest of the critic's are unchanged."""
+    from dataclasses import replace
+
+    from tihdp.learn.adapter import global_objects
+
+    task = load_task("paper_2L1M1H_3R")
+    env = TransportVecEnv(task, load_physics(), num_envs=2, num_workers=0)
+    try:
+        reward = small_cfg(task, "tihdp").algo.reward
+        plain, wide = (HierarchicalEnv(env, replace(METHODS["tihdp"], lo_critic_target=flag), reward)
+                       for flag in (False, True))
+        wide.state = plain.state  # the same scene for both
+        target = torch.tensor([[3, 0, 3], [1, 2, 0]])  # env 0: two robots on the heavy disc (id 3)
+        has = torch.tensor([[True, True, True], [True, True, False]])
+        for h in (plain, wide):
+            h.target, h.has_target = target, has
+        a, b = plain.observe_lo(), wide.observe_lo()
+        assert torch.equal(a["lo_actor"], b["lo_actor"])
+        extra = b["lo_critic"].shape[1] - a["lo_critic"].shape[1]
+        assert extra == global_objects(plain.state).shape[-1] == 8
+        assert torch.equal(b["lo_critic"][:, :-extra], a["lo_critic"])
+        rows = global_objects(plain.state)
+        own = b["lo_critic"][:, -extra:].reshape(2, 3, extra)
+        assert torch.equal(own[0, 0], rows[0, 3]) and torch.equal(own[0, 1], rows[0, 0])
+        assert torch.equal(own[1, 1], rows[1, 2]) and (own[1, 2] == 0).all()  # robot 2 of env 1 has no l*
+        assert int(plain.state.object_class[0, 3]) == 2  # so robot 0's row holds the heavy disc's mass
+        assert own[0, 0, 6] == pytest.approx(float(plain.state.object_mass[0, 3]) / 10.0)
+    finally:
+        env.close()

@@ -419,3 +419,35 @@ def test_heavy_targets_can_be_kept_out_of_pi_los_policy_gradient(mode):
     assert mask.float().mean() == pytest.approx(1 / 3)  # one robot of three, every step
     assert ((advantages[mask] == 0).all()) == (mode == "skip")
     assert (advantages[~mask] != 0).all()
+
+
+def test_understaffed_targets_can_be_kept_out_of_pi_los_policy_gradient():
+    """``algo.lo_heavy_targets=skip_understaffed``, with an untrained pi_hi's targets: advantage 0 exactly on the
+    robot-steps whose l* is the heavy disc or a medium disc that no other robot pursues."""
+    task = load_task("paper_2L1M1H_3R", episode_length=12)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.lo_heavy_targets = "skip_understaffed"
+    torch.manual_seed(0)
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    h, heavy, alone = runner.henv, [], []
+    step = h.step
+
+    def recording(actions):
+        cls = torch.gather(h.state.object_class, 1, h.target)
+        same = (h.target.unsqueeze(-1) == h.target.unsqueeze(-2)) & h.has_target.unsqueeze(-1)
+        heavy.append(h._flat(h.has_target & (cls == 2)))
+        alone.append(h._flat(h.has_target & (cls == 1) & (same.sum(-1) == 1)))
+        return step(actions)
+
+    h.step = recording
+    try:
+        with torch.inference_mode():
+            runner._collect(h.observe_hi())
+    finally:
+        env.close()
+    advantages = runner.alg_lo.storage.advantages.squeeze(-1)  # (T, agents)
+    heavy, alone = torch.stack(heavy), torch.stack(alone)
+    assert heavy.any() and alone.any()  # both kinds occur, so both are checked
+    mask = heavy | alone
+    assert (advantages[mask] == 0).all()
+    assert (advantages[~mask] != 0).all()

@@ -23,6 +23,7 @@ from tihdp.allocation.selection import (
     heavy_targeted,
     light_shared,
     split_priority_bits,
+    understaffed,
 )
 
 __all__ = [
@@ -39,4 +40,5 @@ __all__ = [
     "task_allocation_obs",
     "task_allocation_obs_dim",
     "team_reward",
+    "understaffed",
 ]

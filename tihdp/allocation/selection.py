@@ -56,6 +56,18 @@ def heavy_targeted(target: torch.Tensor, has_target: torch.Tensor, object_class:
     return has_target & (torch.gather(object_class, -1, target) == 2)
 
 
+def understaffed(target: torch.Tensor, has_target: torch.Tensor, object_class: torch.Tensor) -> torch.Tensor:
+    """Robots whose l* is a disc that the robots targeting it cannot move: a heavy disc, or a medium disc that no
+    other robot of the same env targets (a medium disc needs two, docs/physics.md). A diagnostic; it reads the
+    weight classes.
+
+    Shapes: target, has_target (..., N); object_class (..., M) -> (..., N), bool.
+    """
+    cls = torch.gather(object_class, -1, target)
+    same = (target.unsqueeze(-1) == target.unsqueeze(-2)) & has_target.unsqueeze(-1) & has_target.unsqueeze(-2)
+    return has_target & ((cls == 2) | ((cls == 1) & (same.sum(-1) < 2)))
+
+
 def _any_left(state) -> torch.Tensor:
     """Whether some object is still untransported, per robot. Shape: (B, N) bool."""
     b, n = state.robot_pose.shape[:2]

@@ -137,7 +137,7 @@ def init_run(runner, path: Path) -> str:
     left_out = [part for part in parts["fresh"] if part.split()[0] not in runner.cfg.init_layers]
     differs = [part for part in parts["fresh"] if part not in left_out]
     fresh = "".join(f"; fresh ({why}): {', '.join(group)}" for why, group in
-                    (("not in init_layers", left_out), ("global state differs", differs)) if group)
+                    (("not in init_layers", left_out), ("critic input differs", differs)) if group)
     return (f"initialised from {path} (method={saved['method']['name']} task={saved['task']['name']}): "
             f"{', '.join(parts['loaded'])}{fresh}")
 

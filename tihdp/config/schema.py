@@ -251,6 +251,9 @@ class MethodConfig:
     evidence_steps: int = _f(20, "weight evidence: step counts are divided by this and capped at 1", ge=1)
     observe_priority: bool = _f(False, "o_hi's object slots gain two features: robot i's priority phi_i^l of the "
                                 "disc (eq 5) and 1 where it is l*_i (not in the paper; not exportable)")
+    lo_critic_target: bool = _f(False, "pi_lo's centralised critic also sees l*'s row of the global state (position, "
+                                "goal, velocity, mass, delivered; zeros without l*), so that it need not find "
+                                "its target among the M objects (not in the paper; the actors are unchanged)")
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
@@ -400,12 +403,14 @@ class AlgoConfig:
     """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md): a first stage or a
     probe of what PPO makes of eq 8 when the allocation is solved, not a method of the paper."""
     lo_heavy_targets: str = _f("learn", "pi_lo's policy gradient on the robot-steps whose l* is a heavy disc: learn "
-                                        "(plain MAPPO, the paper) or skip (their advantages set to 0 after "
-                                        "normalisation; reads the weight classes, as the centralised critic does)",
-                                choices=("learn", "skip"))
+                                        "(plain MAPPO, the paper), skip (their advantages set to 0 after "
+                                        "normalisation; reads the weight classes, as the centralised critic does) "
+                                        "or skip_understaffed (also a medium disc that no other robot targets)",
+                                choices=("learn", "skip", "skip_understaffed"))
     """``skip`` keeps the samples of a target that does not move out of pi_lo's actor update; its critic still
     learns from them. A probe (docs/results.md, item 50: it halves what one robot kept on the heavy disc does to
-    pi_lo under the team's targets, and does not help beside a trained pi_hi). Not in the paper."""
+    pi_lo under the team's targets, and does not help beside a trained pi_hi). ``skip_understaffed`` widens it
+    to every target its robots cannot move (:func:`tihdp.allocation.understaffed`; item 51). Not in the paper."""
     oracle: OracleConfig = field(default_factory=OracleConfig)
     """What the team's targets hold besides its own rule (``algo.oracle.*``); the defaults change nothing."""
 

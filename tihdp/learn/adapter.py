@@ -52,13 +52,18 @@ def episode_log(out) -> dict[str, torch.Tensor]:
     return log
 
 
+def global_objects(state: TransportState) -> torch.Tensor:
+    """Each object's row of :func:`global_state`: position, goal, velocity (world frame), mass / 10 kg, delivered.
+    Shape: (B, M, 8)."""
+    return torch.cat([state.object_pos, state.goal_pos, state.object_vel, state.object_mass.unsqueeze(-1) / 10.0,
+                      state.delivered.unsqueeze(-1).float()], -1)
+
+
 def global_state(state: TransportState) -> torch.Tensor:
     """The critic's view of the whole scene, world frame, masses included. Shape: (B, N * 7 + M * 8)."""
     yaw = state.robot_pose[..., 2:3]
     robots = torch.cat([state.robot_pose[..., :2], torch.cos(yaw), torch.sin(yaw), state.robot_vel], -1)
-    objects = torch.cat([state.object_pos, state.goal_pos, state.object_vel, state.object_mass.unsqueeze(-1) / 10.0,
-                         state.delivered.unsqueeze(-1).float()], -1)
-    return torch.cat([robots.flatten(1), objects.flatten(1)], -1)
+    return torch.cat([robots.flatten(1), global_objects(state).flatten(1)], -1)
 
 
 class RobotControlVecEnv(VecEnv):

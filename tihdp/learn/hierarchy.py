@@ -8,7 +8,7 @@ of env b, for both layers. Observation groups (TensorDict keys):
   two_layer_global, the global observation of every robot and object. Shape: (B * N, F_hi).
 - ``hi_critic``: the actor's input plus the global state with the objects' masses (MAPPO's centralised critic).
 - ``lo_actor``: o_lo of paper IV-B-3 for the current target l*. Shape: (B * N, F_lo).
-- ``lo_critic``: o_lo plus the global state.
+- ``lo_critic``: o_lo plus the global state (and l*'s object row of it with ``method.lo_critic_target``).
 
 One control step: :meth:`observe_hi` -> pi_hi acts -> :meth:`select` (priorities, l*) -> :meth:`observe_lo` ->
 pi_lo acts -> :meth:`step` (commands to the env, rewards of eq 7 for pi_hi and eqs 8-9 for pi_lo).
@@ -29,6 +29,7 @@ from tihdp.allocation import (
     light_shared,
     task_allocation_obs,
     team_reward,
+    understaffed,
 )
 from tihdp.allocation.evidence import WeightEvidence
 from tihdp.config.schema import TARGETS, TEAM_IDLE, MethodConfig, OracleConfig, RewardConfig
@@ -36,7 +37,7 @@ from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
 from tihdp.control.scripted import HALF_LENGTH, ScriptedTeam
-from tihdp.learn.adapter import episode_log, global_state
+from tihdp.learn.adapter import episode_log, global_objects, global_state
 from tihdp.sim.state import TransportState
 
 
@@ -188,7 +189,12 @@ class Hierarchy:
     def observe_lo(self, state: TransportState) -> TensorDict:
         """pi_lo's actor and critic inputs for the current target."""
         o_lo = robot_control_obs(state, self.target, self.has_target, self.last, self.method.partner_target)
-        critic = torch.cat([o_lo, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)], -1)
+        parts = [o_lo, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)]
+        if self.method.lo_critic_target:  # l*'s own object row of the global state, for pi_lo's critic alone
+            rows = global_objects(state)
+            own = torch.gather(rows, 1, self.target.unsqueeze(-1).expand(-1, -1, rows.shape[-1]))
+            parts.append(own * self.has_target.unsqueeze(-1))
+        critic = torch.cat(parts, -1)
         return TensorDict({"lo_actor": self._flat(o_lo), "lo_critic": self._flat(critic)},
                           batch_size=[self.num_agents], device=self.device)
 
@@ -308,6 +314,7 @@ class HierarchicalEnv(Hierarchy):
         classes = self.state.object_class
         log["Train/light_shared"] = light_shared(self.target, self.has_target, classes).float().mean()
         log["Train/heavy_target"] = heavy_targeted(self.target, self.has_target, classes).float().mean()
+        log["Train/understaffed"] = understaffed(self.target, self.has_target, classes).float().mean()
         log.update(episode_log(out))
         self.last = commands
         if done.any():

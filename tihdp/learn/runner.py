@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tihdp.allocation import heavy_targeted
+from tihdp.allocation import heavy_targeted, understaffed
 from tihdp.config.schema import OracleConfig, TrainConfig
 from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
@@ -202,7 +202,9 @@ class HierarchicalRunner:
         h, n = self.henv, self.henv.num_robots
         logs: dict[str, list] = {}
         per_target = self.cfg.algo.lo_returns == "target"
-        skip_heavy, heavy_steps = self.cfg.algo.lo_heavy_targets == "skip", []
+        skip = {"learn": None, "skip": heavy_targeted, "skip_understaffed": understaffed}[
+            self.cfg.algo.lo_heavy_targets]
+        skipped_steps = []
         previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
         interval = self.hi_interval
         everyone, nobody = torch.ones(h.num_envs, dtype=torch.bool), torch.zeros(h.num_envs, dtype=torch.bool)
@@ -217,8 +219,8 @@ class HierarchicalRunner:
             if previous is not None:
                 logs.setdefault("Train/lo_target_changes", []).append(self._end_lo_returns(*previous))
             a_lo = self._act(self.alg_lo, self.cfg.algo.lo, h.observe_lo())
-            if skip_heavy:  # l* of this step is a heavy disc: no policy gradient from it (algo.lo_heavy_targets)
-                heavy_steps.append(h._flat(heavy_targeted(h.target, h.has_target, h.state.object_class)))
+            if skip is not None:  # l* of this step does not move: no policy gradient from it (algo.lo_heavy_targets)
+                skipped_steps.append(h._flat(skip(h.target, h.has_target, h.state.object_class)))
             acted_for = (h.target.clone(), h.has_target.clone()) if per_target else None
             r_hi, r_lo, dones, extras = h.step(a_lo)
             if per_target:
@@ -244,9 +246,9 @@ class HierarchicalRunner:
             self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
         self.alg_lo.compute_returns(h.observe_lo())
-        if skip_heavy:
+        if skip is not None:
             advantages = self.alg_lo.storage.advantages  # (T, agents, 1), normalised over the rollout
-            advantages[torch.stack(heavy_steps).to(advantages.device).unsqueeze(-1)] = 0.0
+            advantages[torch.stack(skipped_steps).to(advantages.device).unsqueeze(-1)] = 0.0
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
 
     def _act(self, alg, layer, obs) -> torch.Tensor:
@@ -375,9 +377,9 @@ class HierarchicalRunner:
     def init_from(self, checkpoint: str | Path | dict, layers: tuple[str, ...] = ("hi", "lo")) -> dict[str, list[str]]:
         """Start from another run's policies (fine-tuning, curricula): a fresh run otherwise (iteration 0, new
         optimisers, the config's learning rates). Each chosen layer's actor must have the checkpoint's shapes
-        (they depend on K, J and the method); its critic, which sees the global state (N and M), is loaded where
-        its shapes match and kept freshly initialised where they do not. A layer not chosen keeps its fresh actor
-        and critic, whatever the checkpoint holds for it.
+        (they depend on K, J and the method); its critic, which sees the global state (N and M; for pi_lo also
+        ``method.lo_critic_target``), is loaded where its shapes match and kept freshly initialised where they do
+        not. A layer not chosen keeps its fresh actor and critic, whatever the checkpoint holds for it.
 
         Args:
             checkpoint: A checkpoint file that :meth:`save` wrote, or its contents already loaded.
