@@ -391,21 +391,16 @@ def test_oracle_config_builds_its_team():
     assert OracleConfig().team() == type(team)()  # the defaults are the team's own rule
 
 
-@pytest.mark.parametrize("mode", ["learn", "skip"])
-def test_heavy_targets_can_be_kept_out_of_pi_los_policy_gradient(mode):
-    """``algo.lo_heavy_targets=skip``: the robot-steps whose l* is the heavy disc (here robot-steps of the robot the
-    team sends there, ``algo.oracle.heavy_robots=1``) get advantage 0 after normalisation, every other one keeps its
-    own; ``learn`` (the paper) leaves them alone."""
-    task = load_task("paper_2L1M1H_3R", episode_length=12)
-    cfg = small_cfg(task, "tihdp")
-    cfg.algo.targets, cfg.algo.oracle.heavy_robots, cfg.algo.lo_heavy_targets = "oracle", 1, mode
+def _lo_advantages_of_one_rollout(cfg, task, record):
+    """Collect one rollout with ``record(h)`` called before every env step (h: the runner's HierarchicalEnv, its
+    targets set for that step); returns pi_lo's stored advantages, (T, agents)."""
     torch.manual_seed(0)
     runner, env = make_runner(task, "tihdp", cfg=cfg)
-    h, heavy = runner.henv, []
+    h = runner.henv
     step = h.step
 
     def recording(actions):
-        heavy.append(h._flat(torch.gather(h.state.object_class, 1, h.target) == 2))
+        record(h)
         return step(actions)
 
     h.step = recording
@@ -414,7 +409,20 @@ def test_heavy_targets_can_be_kept_out_of_pi_los_policy_gradient(mode):
             runner._collect(h.observe_hi())
     finally:
         env.close()
-    advantages = runner.alg_lo.storage.advantages.squeeze(-1)  # (T, agents)
+    return runner.alg_lo.storage.advantages.squeeze(-1)
+
+
+@pytest.mark.parametrize("mode", ["learn", "skip"])
+def test_heavy_targets_can_be_kept_out_of_pi_los_policy_gradient(mode):
+    """``algo.lo_heavy_targets=skip``: the robot-steps whose l* is the heavy disc (here robot-steps of the robot the
+    team sends there, ``algo.oracle.heavy_robots=1``) get advantage 0 after normalisation, every other one keeps its
+    own; ``learn`` (the paper) leaves them alone."""
+    task = load_task("paper_2L1M1H_3R", episode_length=12)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.targets, cfg.algo.oracle.heavy_robots, cfg.algo.lo_heavy_targets = "oracle", 1, mode
+    heavy = []
+    advantages = _lo_advantages_of_one_rollout(
+        cfg, task, lambda h: heavy.append(h._flat(torch.gather(h.state.object_class, 1, h.target) == 2)))
     mask = torch.stack(heavy)
     assert mask.float().mean() == pytest.approx(1 / 3)  # one robot of three, every step
     assert ((advantages[mask] == 0).all()) == (mode == "skip")
@@ -427,25 +435,15 @@ def test_understaffed_targets_can_be_kept_out_of_pi_los_policy_gradient():
     task = load_task("paper_2L1M1H_3R", episode_length=12)
     cfg = small_cfg(task, "tihdp")
     cfg.algo.lo_heavy_targets = "skip_understaffed"
-    torch.manual_seed(0)
-    runner, env = make_runner(task, "tihdp", cfg=cfg)
-    h, heavy, alone = runner.henv, [], []
-    step = h.step
+    heavy, alone = [], []
 
-    def recording(actions):
+    def record(h):
         cls = torch.gather(h.state.object_class, 1, h.target)
         same = (h.target.unsqueeze(-1) == h.target.unsqueeze(-2)) & h.has_target.unsqueeze(-1)
         heavy.append(h._flat(h.has_target & (cls == 2)))
         alone.append(h._flat(h.has_target & (cls == 1) & (same.sum(-1) == 1)))
-        return step(actions)
 
-    h.step = recording
-    try:
-        with torch.inference_mode():
-            runner._collect(h.observe_hi())
-    finally:
-        env.close()
-    advantages = runner.alg_lo.storage.advantages.squeeze(-1)  # (T, agents)
+    advantages = _lo_advantages_of_one_rollout(cfg, task, record)
     heavy, alone = torch.stack(heavy), torch.stack(alone)
     assert heavy.any() and alone.any()  # both kinds occur, so both are checked
     mask = heavy | alone
