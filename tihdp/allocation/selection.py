@@ -44,8 +44,7 @@ def light_shared(target: torch.Tensor, has_target: torch.Tensor, object_class: t
         Shape: (..., N), bool.
     """
     light = has_target & (torch.gather(object_class, -1, target) == 0)
-    same = (target.unsqueeze(-1) == target.unsqueeze(-2)) & has_target.unsqueeze(-1) & has_target.unsqueeze(-2)
-    return light & (same.sum(-1) > 1)
+    return light & (_on_same_target(target, has_target) > 1)
 
 
 def heavy_targeted(target: torch.Tensor, has_target: torch.Tensor, object_class: torch.Tensor) -> torch.Tensor:
@@ -64,8 +63,14 @@ def understaffed(target: torch.Tensor, has_target: torch.Tensor, object_class: t
     Shapes: target, has_target (..., N); object_class (..., M) -> (..., N), bool.
     """
     cls = torch.gather(object_class, -1, target)
+    return has_target & ((cls == 2) | ((cls == 1) & (_on_same_target(target, has_target) < 2)))
+
+
+def _on_same_target(target: torch.Tensor, has_target: torch.Tensor) -> torch.Tensor:
+    """How many robots of the env (each robot itself included) pursue each robot's l*; 0 for a robot without l*.
+    Shapes: (..., N) -> (..., N), long."""
     same = (target.unsqueeze(-1) == target.unsqueeze(-2)) & has_target.unsqueeze(-1) & has_target.unsqueeze(-2)
-    return has_target & ((cls == 2) | ((cls == 1) & (same.sum(-1) < 2)))
+    return same.sum(-1)
 
 
 def _any_left(state) -> torch.Tensor:

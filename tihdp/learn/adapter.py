@@ -59,11 +59,13 @@ def global_objects(state: TransportState) -> torch.Tensor:
                       state.delivered.unsqueeze(-1).float()], -1)
 
 
-def global_state(state: TransportState) -> torch.Tensor:
-    """The critic's view of the whole scene, world frame, masses included. Shape: (B, N * 7 + M * 8)."""
+def global_state(state: TransportState, objects: torch.Tensor | None = None) -> torch.Tensor:
+    """The critic's view of the whole scene, world frame, masses included; ``objects``: :func:`global_objects` of
+    ``state`` where the caller has it already. Shape: (B, N * 7 + M * 8)."""
     yaw = state.robot_pose[..., 2:3]
     robots = torch.cat([state.robot_pose[..., :2], torch.cos(yaw), torch.sin(yaw), state.robot_vel], -1)
-    return torch.cat([robots.flatten(1), global_objects(state).flatten(1)], -1)
+    objects = global_objects(state) if objects is None else objects
+    return torch.cat([robots.flatten(1), objects.flatten(1)], -1)
 
 
 class RobotControlVecEnv(VecEnv):

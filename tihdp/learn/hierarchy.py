@@ -189,9 +189,9 @@ class Hierarchy:
     def observe_lo(self, state: TransportState) -> TensorDict:
         """pi_lo's actor and critic inputs for the current target."""
         o_lo = robot_control_obs(state, self.target, self.has_target, self.last, self.method.partner_target)
-        parts = [o_lo, global_state(state).unsqueeze(1).expand(-1, self.num_robots, -1)]
+        rows = global_objects(state)  # (B, M, 8)
+        parts = [o_lo, global_state(state, rows).unsqueeze(1).expand(-1, self.num_robots, -1)]
         if self.method.lo_critic_target:  # l*'s own object row of the global state, for pi_lo's critic alone
-            rows = global_objects(state)
             own = torch.gather(rows, 1, self.target.unsqueeze(-1).expand(-1, -1, rows.shape[-1]))
             parts.append(own * self.has_target.unsqueeze(-1))
         critic = torch.cat(parts, -1)
