@@ -1,7 +1,7 @@
 # tihdp-eval: roll a controller out on a scenario and report TCR / FTCR (paper Sec. V-D).
 # Example: tihdp-eval policy=scripted task=paper_2L1M1H_3R episodes=20 seed=0
 defaults:
-  - base/task               # every scenario field's default (tihdp/config/schema.py), so task.<field>= always works
+  - base/task               # every scenario field's default (tihdp/config/task_schema.py), so task.<field>= always works
   - task: paper_2L1M1H_3R   # a file of tasks/ (or of <dir>/task/ with --config-dir <dir>)
   - physics: default        # conf/physics/
   - policy: scripted        # conf/policy/: scripted | scripted_team | random

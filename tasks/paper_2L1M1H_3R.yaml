@@ -1,5 +1,5 @@
 # Scenario paper_2L1M1H_3R: the training scenario of Table I (3 robots; 2 light, 1 medium, 1 heavy)
-# Fields and allowed values: tihdp/config/schema.py (TaskConfig). Units: m, kg, control steps (10 Hz).
+# Fields and allowed values: tihdp/config/task_schema.py (TaskConfig). Units: m, kg, control steps (10 Hz).
 name: paper_2L1M1H_3R  # used in run directories and reports
 num_robots: 3           # N, TurtleBot3 Waffle Pi robots
 objects:                 # disc objects per weight class (ids: light first, then medium, then heavy)

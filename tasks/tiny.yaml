@@ -1,5 +1,5 @@
 # Scenario tiny: 1 robot, 1 light disc, short episodes: for tests and smoke runs
-# Fields and allowed values: tihdp/config/schema.py (TaskConfig). Units: m, kg, control steps (10 Hz).
+# Fields and allowed values: tihdp/config/task_schema.py (TaskConfig). Units: m, kg, control steps (10 Hz).
 name: tiny  # used in run directories and reports
 num_robots: 1           # N, TurtleBot3 Waffle Pi robots
 objects:                 # disc objects per weight class (ids: light first, then medium, then heavy)
