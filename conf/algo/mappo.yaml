@@ -1,6 +1,7 @@
 # MAPPO for both layers (paper Sec. IV-D): decentralised actors on local observations, centralised critics that
 # also see the global state; parameters shared across robots. Fields: tihdp/config/schema.py (AlgoConfig).
 # schedule: adaptive (rsl-rl's, per mini-batch) | adaptive_per_update | fixed (docs/method.md).
+# value_normalization: none (rsl-rl's) | popart (targets in units of their moving mean and std; docs/method.md).
 num_envs: 64              # parallel scenario copies (robots are flattened into the batch: 64 x N agents)
 num_workers: 0            # simulation processes; 0 = one per core
 num_steps_per_env: 64     # rollout length per PPO update
@@ -10,7 +11,7 @@ save_interval: 50         # iterations between checkpoints
 hi:                       # task-allocation policy pi_hi
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
-        use_clipped_value_loss: true}
+        use_clipped_value_loss: true, value_normalization: none, value_norm_rate: 0.1}
   network: {hidden_dims: [256, 128, 64], recurrent: true, rnn_hidden_dim: 128,   # Table II: [256, 128, 64] with LSTM
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # the run's first N updates leave the actor as it was (its critic learns)
@@ -19,7 +20,7 @@ hi:                       # task-allocation policy pi_hi
 lo:                       # robot-control policy pi_lo
   ppo: {learning_rate: 3.0e-4, schedule: adaptive, desired_kl: 0.01, num_learning_epochs: 5, num_mini_batches: 4,
         clip_param: 0.2, gamma: 0.99, lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.01, max_grad_norm: 1.0,
-        use_clipped_value_loss: true}
+        use_clipped_value_loss: true, value_normalization: none, value_norm_rate: 0.1}
   network: {hidden_dims: [256, 128, 64], recurrent: false, rnn_hidden_dim: 128,  # Table II: [256, 128, 64]
             critic_hidden_dims: [256, 128, 64], activation: elu, obs_normalization: true}
   actor_frozen_iterations: 0  # e.g. with init=<checkpoint> init_layers=[lo]: pi_lo's critic learns first

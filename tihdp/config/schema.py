@@ -189,6 +189,18 @@ class PPOConfig:
     """rsl-rl's PPO option: the value loss is the larger of the plain and the clipped squared error, so within an
     update a sample stops pulling its value once the value is ``clip_param`` from its rollout value
     (docs/method.md)."""
+    value_normalization: str = _f("none", "the critic's return targets: as they are (none, rsl-rl's) or normalised "
+                                  "with PopArt (popart)", choices=("none", "popart"))
+    """``popart``: the critic predicts the return targets in units of their moving mean and standard deviation,
+    and its last layer is rescaled whenever these move (tihdp.learn.value_norm); the value loss and value clip
+    are then in those units. Not in the paper (docs/method.md)."""
+    value_norm_rate: float = _f(0.1, "weight of each update's returns in popart's moving mean and second moment",
+                                gt=0.0)
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.value_norm_rate > 1.0:
+            return [("value_norm_rate", "must be in (0, 1]")]
+        return []
 
 
 @dataclass

@@ -25,6 +25,7 @@ from tihdp.config.schema import OracleConfig, TrainConfig
 from tihdp.config.validate import ConfigError, check_rules
 from tihdp.learn.hierarchy import HierarchicalEnv, hi_action_dim, hi_init_p, hi_num_choices
 from tihdp.learn.models import build_ppo
+from tihdp.learn.value_norm import match_critic_state
 
 CHECKPOINT_VERSION = 1
 
@@ -379,7 +380,9 @@ class HierarchicalRunner:
         optimisers, the config's learning rates). Each chosen layer's actor must have the checkpoint's shapes
         (they depend on K, J and the method); its critic, which sees the global state (N and M; for pi_lo also
         ``method.lo_critic_target``), is loaded where its shapes match and kept freshly initialised where they do
-        not. A layer not chosen keeps its fresh actor and critic, whatever the checkpoint holds for it.
+        not; a critic with and one without ``value_normalization: popart`` load into each other with the same
+        values (:func:`tihdp.learn.value_norm.match_critic_state`). A layer not chosen keeps its fresh actor and
+        critic, whatever the checkpoint holds for it.
 
         Args:
             checkpoint: A checkpoint file that :meth:`save` wrote, or its contents already loaded.
@@ -408,8 +411,10 @@ class HierarchicalRunner:
             if name not in chosen:
                 parts["fresh"] += [f"{name} actor", f"{name} critic"]
                 continue
-            critic = _first_mismatch(own[name]["critic_state_dict"], state[name]["critic_state_dict"]) is None
-            alg.load(state[name], {"actor": True, "critic": critic}, strict=True)
+            saved = {**state[name], "critic_state_dict": match_critic_state(state[name]["critic_state_dict"],
+                                                                            own[name]["critic_state_dict"])}
+            critic = _first_mismatch(own[name]["critic_state_dict"], saved["critic_state_dict"]) is None
+            alg.load(saved, {"actor": True, "critic": critic}, strict=True)
             parts["loaded"].append(f"{name} actor")
             parts["loaded" if critic else "fresh"].append(f"{name} critic")
         return parts
