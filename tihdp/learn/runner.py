@@ -424,8 +424,10 @@ class HierarchicalRunner:
         continues at the saved iteration."""
         state = checkpoint if isinstance(checkpoint, dict) else torch.load(checkpoint, map_location=self.device,
                                                                             weights_only=False)
-        self.alg_hi.load(state["hi"], None, strict=True)
-        self.alg_lo.load(state["lo"], None, strict=True)
+        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):  # value_normalization may differ: converted
+            own = alg.critic.state_dict()
+            alg.load({**state[name], "critic_state_dict": match_critic_state(state[name]["critic_state_dict"], own)},
+                     None, strict=True)
         for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
             ppo = getattr(self.cfg.algo, name).ppo
             # an adaptive schedule goes on from the saved rate; a fixed one runs at the configured rate, also
