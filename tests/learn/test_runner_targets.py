@@ -3,14 +3,16 @@ targets (``algo.targets=oracle``, ``algo.oracle.*``) and ``algo.lo_heavy_targets
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 import torch
 from learn_helpers import make_runner, small_cfg
 
 from tihdp.config import load_task
-from tihdp.config.schema import OracleConfig
+from tihdp.config.schema import AlgoConfig, OracleConfig
 from tihdp.learn.hierarchy import HierarchicalEnv
-from tihdp.learn.runner import HierarchicalRunner
+from tihdp.learn.runner import LO_SKIPPED_TARGETS, HierarchicalRunner
 from tihdp.sim.vec.env import TransportVecEnv
 
 
@@ -166,3 +168,8 @@ def test_understaffed_targets_can_be_kept_out_of_pi_los_policy_gradient():
     mask = heavy | alone
     assert (advantages[mask] == 0).all()
     assert (advantages[~mask] != 0).all()
+
+
+def test_every_lo_heavy_targets_choice_has_a_rule():
+    choices = next(f for f in dataclasses.fields(AlgoConfig) if f.name == "lo_heavy_targets").metadata["choices"]
+    assert set(LO_SKIPPED_TARGETS) == set(choices)

@@ -29,6 +29,10 @@ from tihdp.learn.value_norm import match_critic_state
 
 CHECKPOINT_VERSION = 1
 
+LO_SKIPPED_TARGETS = {"learn": None, "skip": heavy_targeted, "skip_understaffed": understaffed}
+"""``algo.lo_heavy_targets``: which robot-steps get no pi_lo policy gradient ((B, N) mask of l*, has_target and
+the object classes), None for none; its keys are the field's choices (tests/learn/test_runner_targets.py)."""
+
 
 def _first_mismatch(own: dict, saved: dict) -> str | None:
     """The first parameter or buffer whose name or shape differs between two state dicts (None: they match)."""
@@ -203,8 +207,7 @@ class HierarchicalRunner:
         h, n = self.henv, self.henv.num_robots
         logs: dict[str, list] = {}
         per_target = self.cfg.algo.lo_returns == "target"
-        skip = {"learn": None, "skip": heavy_targeted, "skip_understaffed": understaffed}[
-            self.cfg.algo.lo_heavy_targets]
+        skip = LO_SKIPPED_TARGETS[self.cfg.algo.lo_heavy_targets]
         skipped_steps = []
         previous = None  # l* of the last step and its dones, to end pi_lo's returns where l* changes
         interval = self.hi_interval
