@@ -46,6 +46,12 @@ def _first_mismatch(own: dict, saved: dict) -> str | None:
     return None
 
 
+def _critic_converted(saved: dict, own_critic: dict) -> dict:
+    """One layer's saved state (``PPO.save()``) with its critic as the kind whose state dict is ``own_critic``:
+    ``value_normalization`` may differ between the checkpoint and this run (:func:`match_critic_state`)."""
+    return {**saved, "critic_state_dict": match_critic_state(saved["critic_state_dict"], own_critic)}
+
+
 class UpdateThreads:
     """How many torch threads the PPO updates get: fixed, or (``fixed=0``) 1 or ``cores``, whichever was faster.
 
@@ -414,8 +420,7 @@ class HierarchicalRunner:
             if name not in chosen:
                 parts["fresh"] += [f"{name} actor", f"{name} critic"]
                 continue
-            saved = {**state[name], "critic_state_dict": match_critic_state(state[name]["critic_state_dict"],
-                                                                            own[name]["critic_state_dict"])}
+            saved = _critic_converted(state[name], own[name]["critic_state_dict"])
             critic = _first_mismatch(own[name]["critic_state_dict"], saved["critic_state_dict"]) is None
             alg.load(saved, {"actor": True, "critic": critic}, strict=True)
             parts["loaded"].append(f"{name} actor")
@@ -427,11 +432,8 @@ class HierarchicalRunner:
         continues at the saved iteration."""
         state = checkpoint if isinstance(checkpoint, dict) else torch.load(checkpoint, map_location=self.device,
                                                                             weights_only=False)
-        for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):  # value_normalization may differ: converted
-            own = alg.critic.state_dict()
-            alg.load({**state[name], "critic_state_dict": match_critic_state(state[name]["critic_state_dict"], own)},
-                     None, strict=True)
         for name, alg in (("hi", self.alg_hi), ("lo", self.alg_lo)):
+            alg.load(_critic_converted(state[name], alg.critic.state_dict()), None, strict=True)
             ppo = getattr(self.cfg.algo, name).ppo
             # an adaptive schedule goes on from the saved rate; a fixed one runs at the configured rate, also
             # where the saved run was adaptive (rsl-rl's optimizer state carries the saved rate: replaced here)

@@ -32,6 +32,11 @@ MIN_STD = 1e-3
 _BUFFERS = ("value_mean", "value_sq_mean", "value_count")
 
 
+def _std(mean: torch.Tensor, sq_mean: torch.Tensor) -> torch.Tensor:
+    """sigma from the moving mean and second moment, at least :data:`MIN_STD`."""
+    return (sq_mean - mean**2).clamp_min(MIN_STD**2).sqrt()
+
+
 class PopArtCritic(MLPModel):
     """rsl-rl's MLP critic with PopArt statistics; its forward pass returns values in return units.
 
@@ -51,7 +56,7 @@ class PopArtCritic(MLPModel):
 
     @property
     def value_std(self) -> torch.Tensor:
-        return (self.value_sq_mean - self.value_mean**2).clamp_min(MIN_STD**2).sqrt()
+        return _std(self.value_mean, self.value_sq_mean)
 
     def forward(self, obs, masks=None, hidden_state=None, stochastic_output=False) -> torch.Tensor:
         out = super().forward(obs, masks, hidden_state, stochastic_output)
@@ -124,7 +129,7 @@ def match_critic_state(saved: dict, own: dict) -> dict:
                    value_count=torch.zeros_like(own["value_count"]))
         return out
     mean = saved["value_mean"]
-    std = (saved["value_sq_mean"] - mean**2).clamp_min(MIN_STD**2).sqrt()
+    std = _std(mean, saved["value_sq_mean"])
     last = _last_layer(saved)
     out[f"{last}.weight"] = saved[f"{last}.weight"] * std
     out[f"{last}.bias"] = saved[f"{last}.bias"] * std + mean
