@@ -50,3 +50,21 @@ def test_a_push_trial_reports_the_disc_and_the_robots_heading(physics, paper_tas
     assert backward["moved"] > MOVES
     away = push_trial(physics, light, 1, command=COMMAND_NAMES.index("forward/none"), poses=rear)
     assert away["farthest"] < STAYS  # driving away from the disc leaves it where it is
+
+
+def test_a_reused_push_bench_gives_each_trial_as_a_new_env_does(physics, paper_task):
+    from tihdp.control.commands import COMMAND_NAMES
+    from tihdp.sim.calibration import PushBench, push_formation, push_trial
+
+    light = paper_task.mass.light
+    rear = push_formation(1, physics.disc.radius, 0.0)
+    rear[0, 2] += math.pi
+    trials = [dict(heading=math.radians(30.0), seconds=2.0),  # the disc ends elsewhere, the robot turned
+              dict(seconds=2.0, command=COMMAND_NAMES.index("backward/left"), poses=rear),
+              dict(seconds=2.0)]
+    with PushBench(physics, light, 1) as bench:
+        reused = [bench.trial(**t) for t in trials]
+    fresh = [push_trial(physics, light, 1, **t) for t in trials]
+    assert reused[0]["moved"] > 0.1 and reused[1]["farthest"] > 0.1  # each trial pushes the disc
+    for got, want in zip(reused, fresh, strict=True):
+        assert got == pytest.approx(want, abs=1e-5)

@@ -49,37 +49,62 @@ def straight_push(physics: PhysicsConfig, mass: float, num_robots: int, heading:
 
 def push_trial(physics: PhysicsConfig, mass: float, num_robots: int, heading: float = 0.0, seconds: float = 4.0,
                command: int = FORWARD, poses: np.ndarray | None = None) -> dict[str, float]:
-    """One scripted push of a disc of ``mass`` kg at the origin: ``num_robots`` robots at ``poses`` (default the
-    straight-push formation facing ``heading``), all holding ``command`` for ``seconds``.
+    """One scripted push of a disc of ``mass`` kg at the origin (:meth:`PushBench.trial`, on an env of its own)."""
+    with PushBench(physics, mass, num_robots) as bench:
+        return bench.trial(heading, seconds, command, poses)
 
-    Returns ``moved``, the disc's final distance from its start (m), ``farthest``, its largest distance from its
-    start on the way (m), and ``turned``, the largest change of a robot's heading by the end (degrees): a robot
-    told to drive straight that the contact forces turn away from its line.
+
+class PushBench:
+    """One env for any number of scripted pushes of a disc of ``mass`` kg by ``num_robots`` robots.
+
+    Building the env is most of a short trial's cost (about 0.5 s of a 4 s push's 0.55 s on a 2-vCPU VM), so
+    sweeps (:func:`worst_shove`, :func:`calibration_table`) reuse one and reset it between trials, which start
+    from the same state as on a new env (tested).
     """
-    from tihdp.sim.task import TransportEnv
 
-    task = TaskConfig(name="calibration", num_robots=num_robots, objects=ObjectCounts(1, 0, 0),
-                      mass=ObjectMasses(light=mass), episode_length=10**6, num_nearest_objects=1,
-                      num_nearest_robots=0)
-    if poses is None:
-        poses = push_formation(num_robots, physics.disc.radius, heading)
-    env = TransportEnv(task=task, physics=physics, render_backend="none", sim_backend="physx_cpu")
-    try:
+    def __init__(self, physics: PhysicsConfig, mass: float, num_robots: int):
+        from tihdp.sim.task import TransportEnv
+
+        task = TaskConfig(name="calibration", num_robots=num_robots, objects=ObjectCounts(1, 0, 0),
+                          mass=ObjectMasses(light=mass), episode_length=10**6, num_nearest_objects=1,
+                          num_nearest_robots=0)
+        self.physics, self.num_robots = physics, num_robots
+        self.env = TransportEnv(task=task, physics=physics, render_backend="none", sim_backend="physx_cpu")
+
+    def __enter__(self) -> PushBench:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.env.close()
+
+    def trial(self, heading: float = 0.0, seconds: float = 4.0, command: int = FORWARD,
+              poses: np.ndarray | None = None) -> dict[str, float]:
+        """The robots at ``poses`` (default the straight-push formation facing ``heading``, radians) all hold
+        ``command`` for ``seconds``.
+
+        Returns ``moved``, the disc's final distance from its start (m), ``farthest``, its largest distance from
+        its start on the way (m), and ``turned``, the largest change of a robot's heading by the end (degrees): a
+        robot told to drive straight that the contact forces turn away from its line.
+        """
+        env = self.env
+        if poses is None:
+            poses = push_formation(self.num_robots, self.physics.disc.radius, heading)
         env.reset(seed=0)
         env.set_layout(np.asarray(poses)[None], np.zeros((1, 1, 2)), np.full((1, 1, 2), 100.0))
         state = env.transport_state()
         start, yaw0 = state.object_pos[0, 0].clone(), state.robot_pose[0, :, 2].clone()
-        commands = torch.full((1, num_robots), command, dtype=torch.long)
+        commands = torch.full((1, self.num_robots), command, dtype=torch.long)
         farthest = 0.0
-        for _ in range(round(seconds * physics.control_freq)):
+        for _ in range(round(seconds * self.physics.control_freq)):
             env.step(commands)
             farthest = max(farthest, float(torch.linalg.vector_norm(env.transport_state().object_pos[0, 0] - start)))
         state = env.transport_state()
         turned = wrap_angle(state.robot_pose[0, :, 2] - yaw0)
         return dict(moved=float(torch.linalg.vector_norm(state.object_pos[0, 0] - start)), farthest=farthest,
                     turned=math.degrees(float(turned.abs().max())))
-    finally:
-        env.close()
 
 
 def worst_shove(physics: PhysicsConfig, mass: float, seconds: float = 4.0) -> dict:
@@ -91,24 +116,27 @@ def worst_shove(physics: PhysicsConfig, mass: float, seconds: float = 4.0) -> di
     Returns ``farthest`` (m) and the ``command``, ``offset`` (m) and ``heading`` (degrees) that gave it.
     """
     best = dict(farthest=0.0, command=COMMAND_NAMES[FORWARD], offset=0.0, heading=0.0)
-    for command, name in enumerate(COMMAND_NAMES):
-        for heading in (0.0, 30.0, 45.0):
-            h = math.radians(heading)
-            for offset in (0.0, 0.1, -0.1):
-                pose = push_formation(1, physics.disc.radius, h)
-                pose[0, :2] += offset * np.array([-math.sin(h), math.cos(h)])
-                if name.startswith("backward"):
-                    pose[0, 2] += math.pi  # rear against the disc
-                far = push_trial(physics, mass, 1, seconds=seconds, command=command, poses=pose)["farthest"]
-                if far > best["farthest"]:
-                    best = dict(farthest=far, command=name, offset=offset, heading=heading)
+    with PushBench(physics, mass, 1) as bench:
+        for command, name in enumerate(COMMAND_NAMES):
+            for heading in (0.0, 30.0, 45.0):
+                h = math.radians(heading)
+                for offset in (0.0, 0.1, -0.1):
+                    pose = push_formation(1, physics.disc.radius, h)
+                    pose[0, :2] += offset * np.array([-math.sin(h), math.cos(h)])
+                    if name.startswith("backward"):
+                        pose[0, 2] += math.pi  # rear against the disc
+                    far = bench.trial(seconds=seconds, command=command, poses=pose)["farthest"]
+                    if far > best["farthest"]:
+                        best = dict(farthest=far, command=name, offset=offset, heading=heading)
     return best
 
 
 def calibration_table(physics: PhysicsConfig, masses, teams, headings_deg) -> list[dict]:
     """Every (mass, team size, heading)'s straight push; rows of ``{"mass", "robots", "heading", "moved",
     "farthest", "turned"}`` (:func:`push_trial`)."""
-    return [
-        dict(mass=m, robots=n, heading=h, **push_trial(physics, m, n, math.radians(h)))
-        for m in masses for n in teams for h in headings_deg
-    ]
+    rows = []
+    for m in masses:
+        for n in teams:
+            with PushBench(physics, m, n) as bench:
+                rows += [dict(mass=m, robots=n, heading=h, **bench.trial(math.radians(h))) for h in headings_deg]
+    return rows
