@@ -12,6 +12,7 @@ shared-memory tensors, so a step costs the physics plus a few microseconds of si
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 from dataclasses import dataclass
@@ -22,6 +23,26 @@ from tihdp.config.schema import PhysicsConfig, TaskConfig
 from tihdp.sim import builders
 from tihdp.sim.state import TransportState, delivered
 from tihdp.sim.vec.worker import SharedBuffers, SliceRunner, worker_main
+
+
+@contextlib.contextmanager
+def _start_method_a_child_can_set():
+    """Start a spawned worker under a start method its new interpreter can set.
+
+    Spawn hands the child the parent's global start method, which the child sets before anything else; one that
+    the standard library does not know fails there: ``loky`` in a joblib job, as each job of
+    ``hydra/launcher=parallel`` is. There the start method is ``spawn`` while the worker starts, and the job's own
+    afterwards.
+    """
+    method = mp.get_start_method(allow_none=True)
+    if method is None or method in mp.get_all_start_methods():
+        yield
+        return
+    mp.set_start_method("spawn", force=True)
+    try:
+        yield
+    finally:
+        mp.set_start_method(method, force=True)
 
 
 @dataclass
@@ -91,7 +112,8 @@ class TransportVecEnv:
                 proc = ctx.Process(target=worker_main, daemon=True,
                                    args=(child, task, physics, start, stop, self.buf, seed, autoreset, isolate,
                                          classes[start:stop]))
-                proc.start()
+                with _start_method_a_child_can_set():
+                    proc.start()
                 child.close()  # only the worker holds its end: if it dies, recv() below fails instead of waiting
                 self._workers.append((proc, parent, start, stop))
         try:
