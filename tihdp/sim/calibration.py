@@ -57,9 +57,9 @@ def push_trial(physics: PhysicsConfig, mass: float, num_robots: int, heading: fl
 class PushBench:
     """One env for any number of scripted pushes of a disc of ``mass`` kg by ``num_robots`` robots.
 
-    Building the env is most of a short trial's cost (about 0.5 s of a 4 s push's 0.55 s on a 2-vCPU VM), so
-    sweeps (:func:`worst_shove`, :func:`calibration_table`) reuse one and reset it between trials, which start
-    from the same state as on a new env (tested).
+    Building the env is nearly all of a short trial's cost (a 4 s push took 0.54 s on a 2-vCPU VM, a 0.1 s one
+    as long), so sweeps (:func:`worst_shove`, :func:`calibration_table`) reuse one and reset it between trials,
+    which start from the same state as on a new env (tested).
     """
 
     def __init__(self, physics: PhysicsConfig, mass: float, num_robots: int):
