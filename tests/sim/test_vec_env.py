@@ -93,14 +93,6 @@ def test_a_dead_worker_is_an_error_not_a_hang(paper_task, physics):
     env.close()
 
 
-def _step_in_a_job(task, physics):
-    env = TransportVecEnv(task, physics, num_envs=2, num_workers=2, seed=0)
-    try:
-        return env.step(torch.full((2, task.num_robots), 2)).state.robot_pose.shape
-    finally:
-        env.close()
-
-
 def test_workers_start_inside_a_joblib_job(short_task, physics):
     # hydra/launcher=parallel runs each job in a joblib (loky) process, whose start method a new interpreter
     # cannot set: the workers must start all the same, and leave the job's start method as it was
@@ -109,7 +101,12 @@ def test_workers_start_inside_a_joblib_job(short_task, physics):
     def job():
         import multiprocessing as mp
 
-        return tuple(_step_in_a_job(short_task, physics)), mp.get_start_method()
+        env = TransportVecEnv(short_task, physics, num_envs=2, num_workers=2, seed=0)
+        try:
+            shape = env.step(torch.full((2, short_task.num_robots), 2)).state.robot_pose.shape
+        finally:
+            env.close()
+        return tuple(shape), mp.get_start_method()
 
     (shape, method), = Parallel(n_jobs=2, backend="loky")([delayed(job)()])  # n_jobs=1 would run it here
     assert shape == (2, short_task.num_robots, 3) and method == "loky"
