@@ -7,7 +7,7 @@
 rsl-rl normalises each actor's input with running statistics (``obs_normalizer.*``: mean, variance, count) that
 move with every rollout, so a layer whose weights did not change still acts differently once its rollouts come
 from elsewhere. Crossing the weights of one checkpoint with the statistics of another separates the two
-(docs/results.md, items 38 and 50). The output is the first checkpoint with the chosen layer's actor
+(docs/tuning.md, items 38 and 50). The output is the first checkpoint with the chosen layer's actor
 ``obs_normalizer.*`` entries taken from ``--statistics``; both must hold actors of the same shapes. Its saved
 config stays the first checkpoint's, so it evaluates under that run's task, physics and method. Written
 atomically; a bad input stops with a one-line error and writes nothing.

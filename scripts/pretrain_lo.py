@@ -17,7 +17,7 @@ round's new samples before it is fitted to them, and the TCR of the episodes tha
 
 The output is a full ``tihdp-train`` checkpoint at iteration 0 (pi_hi untrained, as a fresh run builds it); its
 ``.json`` beside it holds the arguments and every round's figures. Starting pi_lo from a teacher is not part of the
-paper's method, which trains both layers from scratch (docs/results.md says what it did).
+paper's method, which trains both layers from scratch (docs/tuning.md says what it did).
 """
 
 from __future__ import annotations

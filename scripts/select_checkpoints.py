@@ -1,7 +1,7 @@
 """Pick each training run's checkpoint by its TCR on validation episodes (seeds the test episodes do not use).
 
 A run's policy can move by more between two saved checkpoints than the test's confidence interval is wide
-(docs/results.md, item 18), so the last checkpoint is one draw from that spread. This reads evaluations of
+(docs/tuning.md, item 18), so the last checkpoint is one draw from that spread. This reads evaluations of
 several checkpoints per run, made on validation seeds, and names the best one of each run:
 
     tihdp-eval -m task=paper_2L1M1H_3R checkpoint=<run>/model_700.pt,<run>/model_800.pt,... episodes=64 \

@@ -10,7 +10,7 @@ the reordering to remember the same.
 Everything is measured, as a motion-capture setup measures it: a robot *drives into* a disc when the disc's centre
 lies within ``contact`` metres of the robot's and within 45 degrees of the way its last command moves it: of its
 heading for a forward command, of the reverse for a backward one (a differential-drive robot pushes with its rear as
-well; trained pi_lo's do, docs/results.md item 42); a disc *stands still* when its planar speed is below
+well; trained pi_lo's do, docs/tuning.md item 42); a disc *stands still* when its planar speed is below
 ``still_speed``. The masses are read nowhere here. Plain
 batched torch, no simulator import.
 """

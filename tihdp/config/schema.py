@@ -234,7 +234,7 @@ class LayerConfig:
                                         "sampled (as PPO acts) or deterministic (its most likely action, as at "
                                         "evaluation)", choices=("sampled", "deterministic"))
     """``deterministic`` asks what the other layer learns under a fixed policy without its sampling noise
-    (docs/results.md, item 50); the rollouts still store the sampled actions, which the frozen actor's update,
+    (docs/tuning.md, item 50); the rollouts still store the sampled actions, which the frozen actor's update,
     undone after each iteration, is all that reads."""
 
     def check(self) -> list[tuple[str, str]]:
@@ -276,7 +276,7 @@ class RewardConfig:
 @dataclass
 class OracleConfig:
     """With ``algo.targets=oracle``: probes that give pi_lo, under the scripted team's targets, kinds of targets
-    that pi_hi's hold and the team's alone do not (docs/results.md, item 50). The defaults are the team's rule."""
+    that pi_hi's hold and the team's alone do not (docs/tuning.md, item 50). The defaults are the team's rule."""
 
     idle: str = _team_idle()
     heavy_robots: int = _team_heavy_robots()
@@ -317,7 +317,7 @@ class AlgoConfig:
                                         "or skip_understaffed (also a medium disc that no other robot targets)",
                                 choices=("learn", "skip", "skip_understaffed"))
     """``skip`` keeps the samples of a target that does not move out of pi_lo's actor update; its critic still
-    learns from them. A probe (docs/results.md, item 50: it halves what one robot kept on the heavy disc does to
+    learns from them. A probe (docs/tuning.md, item 50: it halves what one robot kept on the heavy disc does to
     pi_lo under the team's targets, and does not help beside a trained pi_hi). ``skip_understaffed`` widens it
     to every target its robots cannot move (:func:`tihdp.allocation.understaffed`; item 51). Not in the paper."""
     oracle: OracleConfig = field(default_factory=OracleConfig)
