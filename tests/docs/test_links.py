@@ -1,11 +1,13 @@
 """Links between the project's Markdown files resolve: the file exists, and an anchor names one of its headings.
 
-Anchors follow GitHub's heading slugs (lower case; letters, marks, digits, spaces, hyphens and underscores kept;
-spaces become hyphens), which is how docs/results.md's one-line table points into docs/tuning.md.
+Anchors follow GitHub's heading slugs (github-slugger: lower case; letters, marks, decimal and letter numbers,
+connector punctuation such as ``_``, spaces and ``-`` kept, the rest dropped; each space becomes ``-``), which is how
+docs/results.md's one-line table points into docs/tuning.md.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 import unicodedata
 from pathlib import Path
@@ -18,11 +20,15 @@ LINK = re.compile(r"\]\(([^)\s]+)\)")
 CODE_BLOCK = re.compile(r"^```.*?^```", re.M | re.S)
 
 
+KEPT_CATEGORIES = ("L", "M", "Nd", "Nl", "Pc")
+
+
 def slug(heading: str) -> str:
-    text = heading.strip().lower().replace("`", "")
-    return "".join(ch for ch in text if unicodedata.category(ch)[0] in "LMN" or ch in " -_").replace(" ", "-")
+    kept = (ch for ch in heading.strip().lower() if unicodedata.category(ch).startswith(KEPT_CATEGORIES) or ch in " -")
+    return "".join(kept).replace(" ", "-")
 
 
+@functools.cache
 def anchors(path: Path) -> set[str]:
     text = CODE_BLOCK.sub("", path.read_text())
     return {slug(m.group(1)) for m in re.finditer(r"^#{1,6} (.+)$", text, re.M)}
