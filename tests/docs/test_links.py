@@ -1,8 +1,9 @@
 """Links between the project's Markdown files resolve: the file exists, and an anchor names one of its headings.
 
 Anchors follow GitHub's heading slugs (github-slugger: lower case; letters, marks, decimal and letter numbers,
-connector punctuation such as ``_``, spaces and ``-`` kept, the rest dropped; each space becomes ``-``), which is how
-docs/results.md's one-line table points into docs/tuning.md.
+connector punctuation such as ``_``, spaces and ``-`` kept, the rest dropped; each space becomes ``-``; a slug that a
+heading above already has gets ``-1``, ``-2``, ...), which is how docs/results.md's one-line table points into
+docs/tuning.md.
 """
 
 from __future__ import annotations
@@ -28,10 +29,24 @@ def slug(heading: str) -> str:
     return "".join(kept).replace(" ", "-")
 
 
+def unique_slugs(headings: list[str]) -> list[str]:
+    """Each heading's anchor in order, numbered as github-slugger numbers a repeated slug."""
+    occurrences: dict[str, int] = {}
+    out = []
+    for heading in headings:
+        base = result = slug(heading)
+        while result in occurrences:
+            occurrences[base] += 1
+            result = f"{base}-{occurrences[base]}"
+        occurrences[result] = 0
+        out.append(result)
+    return out
+
+
 @functools.cache
 def anchors(path: Path) -> set[str]:
     text = CODE_BLOCK.sub("", path.read_text())
-    return {slug(m.group(1)) for m in re.finditer(r"^#{1,6} (.+)$", text, re.M)}
+    return set(unique_slugs([m.group(1) for m in re.finditer(r"^#{1,6} (.+)$", text, re.M)]))
 
 
 def local_links(path: Path) -> list[str]:
@@ -43,6 +58,12 @@ def test_slug_follows_github() -> None:
     assert slug("54. π_lo's GAE λ: advantages that lean less on its critic") == \
         "54-π_los-gae-λ-advantages-that-lean-less-on-its-critic"
     assert slug("14. A third half: 1,350 iterations, seed 0") == "14-a-third-half-1350-iterations-seed-0"
+
+
+def test_repeated_headings_are_numbered_as_github_does() -> None:
+    # github-slugger: the second "Reading" is reading-1; a later literal "Reading 1" then takes reading-1-1
+    assert unique_slugs(["Reading", "Reading", "Reading 1", "Reading"]) == ["reading", "reading-1", "reading-1-1",
+                                                                             "reading-2"]
 
 
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
