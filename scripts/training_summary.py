@@ -2,10 +2,16 @@
 
     python scripts/training_summary.py runs/train/paper_2L1M1H_3R/tihdp/<run> --rows 15
     python scripts/training_summary.py <run> --rows 6 --tag Loss/lo_entropy --tag Loss/hi_entropy --mean
+    python scripts/training_summary.py <run> --against <other run>
 
 Each row reads one iteration's scalars; with ``--mean`` each cell is instead the mean over the iterations since the
 previous row (up to and including its own), which smooths the per-iteration noise of losses and reward terms.
 ``--tag`` adds any scalar of the file (``python -m tihdp.logs.info <run>/train.mcap`` lists them).
+
+``--against`` instead checks that two runs learned the same: every scalar both logged, at every iteration both
+logged, must be equal (``Perf/`` timings excepted). Training is deterministic for a given machine, seed, env count
+and worker count (docs/performance.md), so two such runs, e.g. of two commits, agree only if they compute the same.
+It prints how many values agree, or the first that differs and exits with status 1.
 """
 
 from __future__ import annotations
@@ -65,13 +71,52 @@ def summary_rows(series: dict[str, dict[int, float]], rows: int, tags: list[str]
     return out
 
 
+def first_difference(a: dict[str, dict[int, float]], b: dict[str, dict[int, float]],
+                     skip: tuple[str, ...] = ("Perf/",)) -> tuple[int, tuple[int, str, float, float] | None]:
+    """Compare two runs' series on the tags and iterations they share (tags starting with ``skip`` excepted).
+
+    Returns (values compared, None) when all agree (NaN equals NaN), else (values compared up to it, (iteration,
+    tag, value in a, value in b)) for the earliest differing iteration, its tags in sorted order.
+    """
+    tags = sorted(t for t in a.keys() & b.keys() if not t.startswith(skip))
+    iterations = sorted({i for t in tags for i in a[t].keys() & b[t].keys()})
+    compared = 0
+    for it in iterations:
+        for tag in tags:
+            if it in a[tag] and it in b[tag]:
+                x, y = a[tag][it], b[tag][it]
+                if x != y and not (math.isnan(x) and math.isnan(y)):
+                    return compared, (it, tag, x, y)
+                compared += 1
+    return compared, None
+
+
+def compare(run_dir: Path, other: Path) -> int:
+    """``--against``: print whether the two runs' shared scalars agree; returns the exit status."""
+    a, b = read_series(run_dir), read_series(other)
+    compared, diff = first_difference(a, b)
+    if diff is not None:
+        it, tag, x, y = diff
+        print(f"differ: {tag} at iteration {it}: {x!r} in {run_dir}, {y!r} in {other} ({compared} values agree before)")
+        return 1
+    if compared == 0:
+        print(f"differ: {run_dir} and {other} share no scalar at any iteration")
+        return 1
+    shared = sorted({i for t in a.keys() & b.keys() if not t.startswith("Perf/") for i in a[t].keys() & b[t].keys()})
+    print(f"agree: {compared} values at iterations {shared[0]}-{shared[-1]}")
+    return 0
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--rows", type=int, default=15)
     parser.add_argument("--tag", action="append", default=[], help="another scalar as a column (repeatable)")
     parser.add_argument("--mean", action="store_true", help="each cell: the mean since the previous row")
+    parser.add_argument("--against", type=Path, metavar="RUN", help="check that this run learned the same instead")
     args = parser.parse_args()
+    if args.against is not None:
+        raise SystemExit(compare(args.run_dir, args.against))
     if args.rows < 1:
         raise SystemExit(f"error: --rows: must be >= 1 (got {args.rows})")
     series = read_series(args.run_dir)
