@@ -71,15 +71,22 @@ def summary_rows(series: dict[str, dict[int, float]], rows: int, tags: list[str]
     return out
 
 
+def shared(a: dict[str, dict[int, float]], b: dict[str, dict[int, float]],
+           skip: tuple[str, ...] = ("Perf/",)) -> tuple[list[str], list[int]]:
+    """The tags both runs logged (those starting with ``skip`` excepted) and the iterations at which both logged
+    any of them, each sorted."""
+    tags = sorted(t for t in a.keys() & b.keys() if not t.startswith(skip))
+    return tags, sorted({i for t in tags for i in a[t].keys() & b[t].keys()})
+
+
 def first_difference(a: dict[str, dict[int, float]], b: dict[str, dict[int, float]],
                      skip: tuple[str, ...] = ("Perf/",)) -> tuple[int, tuple[int, str, float, float] | None]:
-    """Compare two runs' series on the tags and iterations they share (tags starting with ``skip`` excepted).
+    """Compare two runs' series on the tags and iterations they share (:func:`shared`).
 
     Returns (values compared, None) when all agree (NaN equals NaN), else (values compared up to it, (iteration,
     tag, value in a, value in b)) for the earliest differing iteration, its tags in sorted order.
     """
-    tags = sorted(t for t in a.keys() & b.keys() if not t.startswith(skip))
-    iterations = sorted({i for t in tags for i in a[t].keys() & b[t].keys()})
+    tags, iterations = shared(a, b, skip)
     compared = 0
     for it in iterations:
         for tag in tags:
@@ -102,8 +109,8 @@ def compare(run_dir: Path, other: Path) -> int:
     if compared == 0:
         print(f"differ: {run_dir} and {other} share no scalar at any iteration")
         return 1
-    shared = sorted({i for t in a.keys() & b.keys() if not t.startswith("Perf/") for i in a[t].keys() & b[t].keys()})
-    print(f"agree: {compared} values at iterations {shared[0]}-{shared[-1]}")
+    _, iterations = shared(a, b)
+    print(f"agree: {compared} values at iterations {iterations[0]}-{iterations[-1]}")
     return 0
 
 

@@ -16,12 +16,18 @@ SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "training_summary.py"
 
 def _run(folder: Path, iterations: int = 10) -> Path:
     """A run folder whose train.mcap holds env steps 100 x it, TCR it / 10 and an entropy 2 x it."""
+    its = range(1, iterations + 1)
+    return _series_run(folder, {"Perf/env_steps": [100.0 * it for it in its], "Train/tcr": [it / 10 for it in its],
+                                "Loss/lo_entropy": [2.0 * it for it in its]})
+
+
+def _series_run(folder: Path, values: dict[str, list[float]]) -> Path:
+    """A run folder whose train.mcap logs values[tag][k] at iteration k + 1."""
     folder.mkdir()
     writer = McapLogWriter(log_dir=str(folder))
-    for it in range(1, iterations + 1):
-        writer.add_scalar("Perf/env_steps", 100.0 * it, it)
-        writer.add_scalar("Train/tcr", it / 10, it)
-        writer.add_scalar("Loss/lo_entropy", 2.0 * it, it)
+    for tag, points in values.items():
+        for k, v in enumerate(points):
+            writer.add_scalar(tag, v, k + 1)
     writer.stop()
     return folder
 
@@ -57,16 +63,6 @@ def test_rows_below_one_are_refused(tmp_path, rows):
                          capture_output=True, text=True)
     assert bad.returncode != 0 and bad.stderr.strip() == f"error: --rows: must be >= 1 (got {rows})"
 
-
-def _series_run(folder: Path, values: dict[str, list[float]]) -> Path:
-    """A run folder whose train.mcap logs values[tag][k] at iteration k + 1."""
-    folder.mkdir()
-    writer = McapLogWriter(log_dir=str(folder))
-    for tag, points in values.items():
-        for k, v in enumerate(points):
-            writer.add_scalar(tag, v, k + 1)
-    writer.stop()
-    return folder
 
 
 def test_against_finds_the_earliest_difference_and_ignores_timings(tmp_path, load_script):
