@@ -13,6 +13,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
+from tihdp.config import load_task
 from tihdp.config.schema import MethodConfig
 from tihdp.config.store import register_configs
 from tihdp.config.validate import to_typed
@@ -55,6 +56,17 @@ def test_suites_compose_their_sweeps():
     train = composed("train", ["suite=table3_train"]).hydra.sweeper.params
     assert train.method.split(",") == ["tihdp", "tihdp_nocom", "two_layer_local", "two_layer_global"]
     assert train.seed.split(",") == ["0", "1", "2"]
+
+
+def test_beyond_suite_runs_the_scenarios_table_3_did_not():
+    beyond = composed("eval", ["suite=beyond"]).hydra.sweeper.params
+    table3 = composed("eval", ["suite=table3"]).hydra.sweeper.params
+    assert set(beyond.task.split(",")).isdisjoint(table3.task.split(","))
+    for task in beyond.task.split(","):
+        load_task(task)
+    # every shipped policy that runs on any number of robots and objects: two-layer global does not
+    runs_anywhere = [c for c in table3.checkpoint.split(",") if "/two_layer_global/" not in c]
+    assert beyond.checkpoint.split(",") == runs_anywhere
 
 
 def test_table3_suite_evaluates_every_shipped_policy():

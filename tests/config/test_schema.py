@@ -33,6 +33,16 @@ def test_table_3_scenarios():
         assert (t.num_robots, t.objects.light, t.objects.medium, t.objects.heavy) == (n, light, medium, heavy)
 
 
+def test_beyond_the_paper_scenarios():
+    """The two scenarios the paper did not run: one larger than every Table III row, one with two heavy discs."""
+    rows = [load_task(name) for name in shipped_tasks() if name.startswith("paper_")]
+    large, heavy = load_task("beyond_4L2M1H_6R"), load_task("beyond_2L1M2H_3R")
+    assert large.num_robots > max(t.num_robots for t in rows)
+    assert large.num_objects > max(t.num_objects for t in rows)
+    assert heavy.objects.heavy == 2 > max(t.objects.heavy for t in rows)
+    assert heavy.num_transportable == 3 and heavy.num_robots == 3
+
+
 @pytest.mark.parametrize(
     "override, field",
     [

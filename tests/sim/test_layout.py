@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tihdp.config import load_task
 from tihdp.sim.layout import CLEARANCE, ROBOT_FOOTPRINT_RADIUS, sample_layout
@@ -30,8 +31,9 @@ def test_reference_points_spread_evenly(paper_task, physics):
     np.testing.assert_allclose(gaps, 2 * np.pi / 4, atol=1e-9)
 
 
-def test_no_initial_overlap(physics):
-    task = load_task("paper_3L2M1H_4R")
+@pytest.mark.parametrize("scenario", ["paper_3L2M1H_4R", "beyond_4L2M1H_6R"])
+def test_no_initial_overlap(physics, scenario):
+    task = load_task(scenario)
     r = physics.disc.radius
     for seed in range(100):
         x = sample_layout(task, r, seed)
