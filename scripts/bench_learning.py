@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tihdp.report.ladder import curves_figure, difference_ci, print_table, summarize, training_seconds
+from tihdp.report.ladder import curves_figure, print_table, rung_result, training_seconds
 
 RUNGS = {
     # name: (scenario file, target TCR, env-step budget); the targets are the benchmark's, met by the mean over seeds
@@ -123,9 +123,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out: a folder (got the file {args.out})")
     args.train_overrides = _overrides(args.train, "--train", literal=False)  # as Hydra reads them
+    own = ("task", "seed", "hydra", "resume", "algo.max_iterations", "algo.save_interval")
     for key in args.train_overrides:
-        if key.split(".")[0] in ("task", "seed", "hydra", "resume") or key in ("algo.max_iterations",
-                                                                                 "algo.save_interval"):
+        if any(key == k or key.startswith(f"{k}.") for k in own):
             raise UsageError(f"--train: any tihdp-train override but the benchmark's own ({key} is set by it)")
     args.sb3_overrides = _overrides(args.sb3, "--sb3")
     for key in args.sb3_overrides:
@@ -430,26 +430,11 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     for rung in args.rungs:
         task, target, budget = RUNGS[rung]
-        mine = [r for r in runs if r.rung == rung]
-        budget_steps = mine[0].spec["env_steps"]
-        learners = {name: summarize([r for r in mine if r.learner == name], target, budget_steps)
-                    for name in dict.fromkeys(r.learner for r in mine)}
-        for name, summary in learners.items():
-            spec = next(r.spec for r in mine if r.learner == name)
-            summary["settings"] = spec.get("settings", spec.get("overrides"))
-        result = dict(task=task, target=target, budget_env_steps=budget, run_env_steps=budget_steps,
-                      learners=learners)
-        if len(learners) == 2:
-            (na, a), (nb, b) = learners.items()
-            result["difference"] = {m: dict(learners=[na, nb], mean=a["marks"][m]["mean"] - b["marks"][m]["mean"],
-                                            ci95=difference_ci(a["marks"][m]["per_seed"], b["marks"][m]["per_seed"]))
-                                    for m in a["marks"] if m in b["marks"]}
-        results[rung] = result
-        print_table(rung, result, EVAL_EPISODES, EVAL_SEED)
+        results[rung] = rung_result(task, target, budget, [r for r in runs if r.rung == rung])
+        print_table(rung, results[rung], EVAL_EPISODES, EVAL_SEED)
     alone = all(json.loads(_spec_file(r).read_text()).get("train", {}).get("parallel", 1) == 1 for r in runs)
     if not alone:
-        print("\nnote: trainings ran several at once (--parallel), so their wall times are not "
-              "alone-on-the-machine figures")
+        print("\nnote: trainings ran several at once (--parallel): the wall times are not alone-on-the-machine ones")
     figure = curves_figure(results, out / "learning_curves.png", EVAL_EPISODES)
     print(f"\nlearning curves: {figure}")
     summary = dict(benchmark="bench_learning", eval=dict(episodes=EVAL_EPISODES, seed=EVAL_SEED,

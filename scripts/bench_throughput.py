@@ -123,7 +123,8 @@ def train_vs_bare(env: TransportVecEnv, iterations: int, steps_per_env: int, see
         # the burst re-lays the copies: the next iteration's first observation is one step stale, its timing the same
         t_a = env.bare_physx_seconds(steps_per_env, seed=100 + it)
         rows.append(dict(train=env.num_envs * steps_per_env / t_c, train_ratio=t_a / t_c, bare_s=t_a,
-                         collect_s=perf.last["Perf/collection_time"], update_s=perf.last["Perf/learning_time"]))
+                         collect_s=perf.last["Perf/collection_time"], update_s=perf.last["Perf/learning_time"],
+                         update_over_collection=perf.last["Perf/learning_time"] / perf.last["Perf/collection_time"]))
     return rows
 
 
@@ -231,7 +232,8 @@ def main() -> None:
     if "train" in med:
         print(f"(c) training loop     {med['train']:>9,.0f} env-steps/s   {med['train_ratio']:.2f} of (a)")
         print(f"    per iteration: collection {med['collect_s']:.2f} s ({med['bare_s'] / med['collect_s']:.2f} of "
-              f"(a)), update {med['update_s']:.2f} s ({med['update_s'] / med['bare_s']:.1f}x the bare physics)")
+              f"(a)), update {med['update_s']:.2f} s ({med['update_s'] / med['bare_s']:.1f}x the bare physics, "
+              f"{med['update_over_collection']:.2f}x the collection)")
     print(f"resident memory       {med['mem']:>9.1f} MiB per env (all processes)")
 
     result = dict(task=task.name, num_envs=e, workers=w, substeps=physics.sim_substeps, drive=physics.robot.drive,
@@ -243,7 +245,8 @@ def main() -> None:
     if "train" in med:
         result.update(train_steps_per_s=round(med["train"]), train_ratio=round(med["train_ratio"], 3),
                       collect_ratio=round(med["bare_s"] / med["collect_s"], 3),
-                      update_over_physx=round(med["update_s"] / med["bare_s"], 2))
+                      update_over_physx=round(med["update_s"] / med["bare_s"], 2),
+                      update_over_collection=round(med["update_over_collection"], 3))
 
     if not args.no_scaling:
         print("\nscaling in E (vectorized env, random commands):")

@@ -4,6 +4,7 @@ are measured by running the ladder, not here)."""
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import subprocess
@@ -11,6 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tihdp.report.ladder import rung_result, summarize
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "bench_learning.py"
 
@@ -72,15 +75,16 @@ def test_schedule_fits_the_budget_and_saves_the_last_iteration(bench):
         assert all(i % interval == 0 for i in saved[:-1]) and saved == sorted(set(saved))
 
 
+def _fake(bench, seed, tcrs, learner="tihdp"):
+    r = bench.Run("tiny", learner, seed, Path("."), {"env_steps": 4, "overrides": {}})
+    r.points = [dict(env_steps=s, wall_s=10.0 * s, tcr_mean=t, tcr=[t] * 4) for s, t in zip((1, 2, 3, 4), tcrs,
+                                                                                             strict=True)]
+    return r
+
+
 def test_summary_counts_the_seeds_that_reach_the_target(bench):
-
-    def fake(seed, tcrs):
-        r = bench.Run("tiny", "tihdp", seed, Path("."), {})
-        r.points = [dict(env_steps=s, wall_s=10.0 * s, tcr_mean=t, tcr=[t] * 4) for s, t in zip((1, 2, 3, 4), tcrs,
-                                                                                                 strict=True)]
-        return r
-
-    s = bench.summarize([fake(0, [0.0, 0.5, 1.0, 1.0]), fake(1, [0.0, 0.25, 0.5, 0.75])], target=0.95, budget_steps=4)
+    fake = functools.partial(_fake, bench)
+    s = summarize([fake(0, [0.0, 0.5, 1.0, 1.0]), fake(1, [0.0, 0.25, 0.5, 0.75])], target=0.95, budget_steps=4)
     assert s["steps_to_target"] == [3, None] and s["wall_s_to_target"] == [30.0, None]
     assert s["seeds_reaching_target"] == 1 and not s["target_met"] and s["final_tcr"] == [1.0, 0.75]
     assert s["marks"]["0.5"]["env_steps"] == 2 and s["marks"]["0.5"]["mean"] == pytest.approx(0.375)
@@ -104,3 +108,15 @@ def test_smoke_run_trains_both_learners_and_ends_with_its_json_line(tmp_path):
     again = run(*args, timeout=300)  # finished runs and their evaluations are reused
     assert again.returncode == 0 and "reuse tiny tihdp seed 0" in again.stdout and "train tiny" not in again.stdout
     assert json.loads(again.stdout.strip().splitlines()[-1])["rungs"] == summary["rungs"]
+
+
+def test_two_learners_get_the_interval_of_their_difference(bench):
+    a = [_fake(bench, seed, [0.0, 0.5, 1.0, 1.0]) for seed in range(5)]
+    b = [_fake(bench, seed, [0.0, 0.25, 0.5, 0.5 + 0.1 * seed], "sb3") for seed in range(5)]
+    result = rung_result("tiny", 0.95, 4, a + b)
+    assert list(result["learners"]) == ["tihdp", "sb3"] and result["learners"]["tihdp"]["target_met"]
+    end = result["difference"]["1"]
+    assert end["learners"] == ["tihdp", "sb3"] and end["mean"] == pytest.approx(0.3)
+    assert end["ci95"][0] <= 0.3 <= end["ci95"][1] and end["ci95"][0] > 0.0  # b's seeds spread, a's do not
+    assert result["difference"]["0.5"]["ci95"] == pytest.approx([0.25, 0.25])
+    assert "difference" not in rung_result("tiny", 0.95, 4, a)

@@ -27,6 +27,7 @@ def test_benchmark_prints_its_figures_as_json():
                                                   rel=0.2)
     # (c)'s parts: the collection is slower than the bare physics of the same steps, and the update takes time
     assert 0 < result["collect_ratio"] < 1 and result["update_over_physx"] > 0
+    assert result["update_over_collection"] > 0 and "x the collection)" in out
     assert "per iteration: collection" in out
 
 

@@ -1,8 +1,8 @@
 """The learning ladder's figures (``scripts/bench_learning.py``): training time to each checkpoint, the summary of
 one learner on one rung over seeds, the printed table and the learning-curves figure.
 
-A run here is anything with ``seed`` and ``points``: one dict per evaluated checkpoint with ``env_steps``,
-``wall_s`` (or None), ``tcr`` (the episodes' TCRs) and ``tcr_mean``.
+A run here is anything with ``seed``, ``learner``, ``spec`` and ``points``: one dict per evaluated checkpoint with
+``env_steps``, ``wall_s`` (or None), ``tcr`` (the episodes' TCRs) and ``tcr_mean``.
 """
 
 from __future__ import annotations
@@ -75,6 +75,24 @@ def summarize(runs: list, target: float, budget_steps: int) -> dict:
                 seeds_reaching_target=sum(p is not None for p in reached),
                 final_tcr=[r.points[-1]["tcr_mean"] if r.points else None for r in runs],
                 marks=marks, curve=curve)
+
+
+def rung_result(task: str, target: float, budget: int, runs: list) -> dict:
+    """One rung: :func:`summarize` per learner (a run's ``learner``; its ``spec`` holds the ``settings`` or
+    ``overrides`` it ran with) and, with two learners, the interval of their difference at each mark."""
+    budget_steps = runs[0].spec["env_steps"]
+    learners = {}
+    for name in dict.fromkeys(r.learner for r in runs):
+        mine = [r for r in runs if r.learner == name]
+        learners[name] = summarize(mine, target, budget_steps)
+        learners[name]["settings"] = mine[0].spec.get("settings", mine[0].spec.get("overrides"))
+    result = dict(task=task, target=target, budget_env_steps=budget, run_env_steps=budget_steps, learners=learners)
+    if len(learners) == 2:
+        (na, a), (nb, b) = learners.items()
+        result["difference"] = {m: dict(learners=[na, nb], mean=a["marks"][m]["mean"] - b["marks"][m]["mean"],
+                                        ci95=difference_ci(a["marks"][m]["per_seed"], b["marks"][m]["per_seed"]))
+                                for m in a["marks"] if m in b["marks"]}
+    return result
 
 
 def curves_figure(results: dict, path: Path, eval_episodes: int) -> Path:
