@@ -283,6 +283,41 @@ def test_to_agents_flattens_env_then_robot():
             assert torch.equal(flat[b * 3 + i], x[b, i])
 
 
+class _Scripted:
+    """A selector that hands out the given (target, has_target) pairs in turn, whatever the actions."""
+
+    def __init__(self, steps):
+        self.steps = iter(steps)
+
+    def reset(self, env_ids=None):
+        pass
+
+    def select(self, state, ids, mask, actions):
+        target, has = next(self.steps)
+        return torch.tensor(target), torch.tensor(has), {}
+
+
+def test_target_switches_count_changes_of_l_star_within_an_episode():
+    task = load_task("paper_2L1M1H_3R")  # N = 3
+    yes = [[True] * 3] * 2
+    steps = [([[0, 1, 2], [0, 0, 0]], yes),  # first select: no change counted
+             ([[0, 2, 2], [0, 0, 0]], yes),  # env 0 robot 1 re-picks
+             ([[0, 2, 2], [3, 0, 0]], [[True] * 3, [False, True, True]]),  # env 1 robot 0 loses its l*
+             ([[1, 1, 1], [3, 0, 1]], [[True] * 3, [False, True, True]])]  # env 0 was reset: not counted
+    h = Hierarchy(2, task, METHODS["tihdp"], selector=_Scripted(steps))
+    h.ids = h.mask = None  # observe_hi() would set them; the scripted selector ignores them
+    seen = []
+    for i in range(len(steps)):
+        if i == 3:
+            h.reset(torch.tensor([0]))
+        h.select(None, None)
+        seen.append(h.switched.tolist())
+    assert seen == [[[False] * 3] * 2,
+                    [[False, True, False], [False] * 3],
+                    [[False] * 3, [True, False, False]],
+                    [[False] * 3, [False, False, True]]]
+
+
 def test_learn_flushes_denormals(tmp_path):
     torch.set_flush_denormal(False)  # an earlier test's learn() may have turned it on
     denormal = torch.tensor([1e-39])  # made after: with the flush on it would already be 0

@@ -124,6 +124,11 @@ class Hierarchy:
         """Whether each robot has an l*. Shape: (B, N) bool."""
         self.info: dict[str, torch.Tensor] = {}
         """What the selector reported at the last :meth:`select` (the priorities phi, c, alpha, beta for TIHDP)."""
+        self.switched = torch.zeros_like(self.has_target)
+        """Robots whose l* (or whether they have one) changed at the last :meth:`select`, within their episode: the
+        first select after a reset counts no change. Shape: (B, N) bool."""
+        self._started = torch.zeros(num_envs, 1, dtype=torch.bool)
+        """Envs that have had a :meth:`select` since their last reset. Shape: (B, 1) bool."""
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
         """Forget the given envs' last commands, priorities and targets (all when None)."""
@@ -133,6 +138,7 @@ class Hierarchy:
         self.last = torch.where(keep, self.last, STOP)
         self.target = torch.where(keep, self.target, 0)
         self.has_target = self.has_target & keep
+        self._started = self._started & keep
         self.selector.reset(None if env_ids is None else torch.as_tensor(env_ids).long())
 
     def agent_mask(self, env_ids: torch.Tensor) -> torch.Tensor:
@@ -183,7 +189,11 @@ class Hierarchy:
         if hi_actions is not None:
             a = hi_actions.detach().to("cpu").reshape(self.num_envs, self.num_robots, -1).round().long()
             a = a if self.method.allocation == "priority" else a[..., 0]
-        self.target, self.has_target, self.info = self.selector.select(state, self.ids, self.mask, a)
+        target, has_target, self.info = self.selector.select(state, self.ids, self.mask, a)
+        changed = (has_target != self.has_target) | (has_target & (target != self.target))
+        self.switched = changed & self._started
+        self.target, self.has_target = target, has_target
+        self._started = torch.ones_like(self._started)
 
     def observe_lo(self, state: TransportState) -> TensorDict:
         """pi_lo's actor and critic inputs for the current target."""
@@ -254,6 +264,7 @@ class HierarchicalEnv:
         log["Train/light_shared"] = light_shared(h.target, h.has_target, classes).float().mean()
         log["Train/heavy_target"] = heavy_targeted(h.target, h.has_target, classes).float().mean()
         log["Train/understaffed"] = understaffed(h.target, h.has_target, classes).float().mean()
+        log["Train/target_switches"] = h.switched.float().mean()
         log.update(episode_log(out))
         h.last = commands
         done = out.done
