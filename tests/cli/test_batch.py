@@ -83,9 +83,11 @@ def test_table3_suite_evaluates_every_shipped_policy():
         assert [s["iterations"][1] for s in provenance["segments"]][-1] == budget and provenance["wall_clock_s"]
         trained = torch.load(resolve(name), map_location="cpu", weights_only=True)["config"]["method"]
         shipped_config = to_typed(composed("train", [f"method={method}"]).method, MethodConfig, "method")
-        # tihdp-train -m suite=table3_train trains these methods as shipped (keys added since: at their defaults)
-        assert asdict(to_typed(trained, MethodConfig, "method")) == asdict(shipped_config)
+        # the method files still hold what these policies were trained with; keys added since (nearest_init_p)
+        # are choices of the later recipe, which the policies never had
         assert set(trained) <= set(asdict(shipped_config))
+        assert asdict(to_typed(trained, MethodConfig, "method")) == {
+            **asdict(MethodConfig()), **{k: v for k, v in asdict(shipped_config).items() if k in trained}}
 
 
 def cli(module, args, cwd, timeout=300):

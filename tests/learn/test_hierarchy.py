@@ -232,13 +232,70 @@ def test_signal_init_p_biases_only_alpha_and_beta_of_the_priority_allocation():
         to_typed({"signal_init_p": 1.0}, MethodConfig, "method")
 
 
-@pytest.mark.parametrize("name, alpha_beta", [("tihdp", [0.1, 0.1]), ("tihdp_nocom", None)])
+def test_nearest_init_p_raises_the_nearest_objects_command_and_lowers_the_others():
+    from tihdp.config.validate import to_typed
+    from tihdp.learn.hierarchy import hi_init_p
+
+    assert hi_init_p(MethodConfig(nearest_init_p=0.8, signal_init_p=0.1), 3) == pytest.approx(
+        [0.8, 0.2, 0.2, 0.1, 0.1])
+    assert hi_init_p(MethodConfig(nearest_init_p=0.8), 1) == [0.8, 0.5, 0.5]
+    assert hi_init_p(MethodConfig(name="two_layer_local", allocation="local", communicate=False,
+                                  nearest_init_p=0.8), 3) is None
+    with pytest.raises(ConfigError, match=r"^method.nearest_init_p: must be in \(0, 1\)"):
+        to_typed({"nearest_init_p": 1.0}, MethodConfig, "method")
+
+
+def test_pi_hi_trains_without_an_entropy_bonus_and_pi_lo_with_one():
+    from tihdp.config import load_algo
+
+    task = load_task("paper_2L1M1H_3R", episode_length=6)
+    cfg = small_cfg(task, "tihdp")
+    cfg.algo.hi.ppo, cfg.algo.lo.ppo = load_algo().hi.ppo, load_algo().lo.ppo  # the shipped recipe's PPO settings
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    assert runner.alg_hi.entropy_coef == 0.0 and runner.alg_lo.entropy_coef == 0.01
+    env.close()
+
+
+def _target_switches(method: MethodConfig, steps: int = 48) -> float:
+    """Share of robot-steps at which an untrained pi_hi (sampled actions) changes the robot's l*."""
+    torch.manual_seed(0)
+    task = load_task("paper_2L1M1H_3R")
+    cfg = small_cfg(task, "tihdp")
+    cfg.method, cfg.algo.num_envs = method, 4
+    runner, env = make_runner(task, "tihdp", cfg=cfg)
+    h, changed, last = runner.henv, [], None
+    with torch.inference_mode():
+        obs = h.observe_hi()
+        for _ in range(steps):
+            h.select(runner.alg_hi.act(obs))
+            target = h.hierarchy.target.clone()
+            if last is not None:
+                changed.append((target != last).float().mean().item())
+            last = target
+            h.step(runner.alg_lo.act(h.observe_lo()))
+            obs = h.observe_hi()
+    env.close()
+    return sum(changed) / len(changed)
+
+
+@pytest.mark.parametrize("name", ["tihdp", "tihdp_nocom"])
+def test_the_shipped_priority_methods_start_by_holding_their_targets(name):
+    from tihdp.config.load import _load_group
+
+    shipped = _load_group("method", name, MethodConfig, {})
+    unbiased = MethodConfig(**{**shipped.__dict__, "nearest_init_p": 0.5})
+    held, random = _target_switches(shipped), _target_switches(unbiased)
+    assert random > 0.05  # fair coins for c re-pick l* every few steps
+    assert held < random / 4
+
+
+@pytest.mark.parametrize("name, alpha_beta", [("tihdp", [0.1, 0.1]), ("tihdp_nocom", [0.5, 0.5])])
 def test_shipped_method_configs_start_alpha_and_beta_as_their_policies_were_trained(name, alpha_beta):
     from tihdp.config.load import _load_group
     from tihdp.learn.hierarchy import hi_init_p
 
     init = hi_init_p(_load_group("method", name, MethodConfig, {}), 3)
-    assert (init if init is None else init[-2:]) == alpha_beta
+    assert init[-2:] == alpha_beta
 
 
 def test_reward_config_reaches_both_layers_rewards(monkeypatch):

@@ -120,12 +120,16 @@ class MethodConfig:
     k_phi: float = _f(0.1, "k_phi of eq 4 (Table II: 0.1)", gt=0.0)
     signal_init_p: float = _f(0.5, "probability of alpha = 1 and of beta = 1 of an untrained pi_hi (priority "
                               "allocation; 0.5: no bias; the paper does not say, docs/method.md)", gt=0.0)
+    nearest_init_p: float = _f(0.5, "probability of c = +1 for the nearest object of an untrained pi_hi (priority "
+                               "allocation); the other K - 1 commands start at 1 - p. 0.5: no bias", gt=0.0)
 
     def check(self) -> list[tuple[str, str]]:
         if self.k_phi > 1.0:
             return [("k_phi", "must be in (0, 1]")]
         if self.signal_init_p >= 1.0:
             return [("signal_init_p", "must be in (0, 1)")]
+        if self.nearest_init_p >= 1.0:
+            return [("nearest_init_p", "must be in (0, 1)")]
         if self.allocation != "priority" and self.communicate:
             return [("communicate", f"only the priority allocation communicates; set false for {self.allocation}")]
         return []
@@ -185,7 +189,9 @@ class LayerConfig:
 
 
 def _hi_layer() -> LayerConfig:
-    return LayerConfig(network=NetworkConfig(recurrent=True))
+    # no entropy bonus for pi_hi: its bits move l* only through the low-pass priorities, so their return signal is
+    # weak, and a bonus of 0.01 a bit turned them back into fair coins within ~40 updates (docs/method.md)
+    return LayerConfig(ppo=PPOConfig(entropy_coef=0.0), network=NetworkConfig(recurrent=True))
 
 
 @dataclass

@@ -58,9 +58,9 @@ def hi_init_p(method: MethodConfig, k: int) -> list[float] | None:
 
     None (every bit 0.5) unless the priority allocation sets another ``signal_init_p``.
     """
-    if method.allocation != "priority" or method.signal_init_p == 0.5:
+    if method.allocation != "priority" or (method.signal_init_p == 0.5 and method.nearest_init_p == 0.5):
         return None
-    return [0.5] * k + [method.signal_init_p] * 2
+    return [method.nearest_init_p] + [1.0 - method.nearest_init_p] * (k - 1) + [method.signal_init_p] * 2
 
 
 def hi_num_choices(method: MethodConfig, k: int, num_objects: int) -> int:
