@@ -54,9 +54,10 @@ def hi_action_dim(method: MethodConfig, k: int) -> tuple[int, str]:
 
 
 def hi_init_p(method: MethodConfig, k: int) -> list[float] | None:
-    """Initial p(bit = 1) of pi_hi's bits: 0.5 for the K commands, ``signal_init_p`` for alpha and beta.
+    """Initial p(bit = 1) of pi_hi's bits: ``nearest_init_p`` for the nearest object's command, 1 - that for the
+    other K - 1, ``signal_init_p`` for alpha and beta.
 
-    None (every bit 0.5) unless the priority allocation sets another ``signal_init_p``.
+    None (every bit 0.5) unless the priority allocation sets ``nearest_init_p`` or ``signal_init_p`` off 0.5.
     """
     if method.allocation != "priority" or (method.signal_init_p == 0.5 and method.nearest_init_p == 0.5):
         return None
