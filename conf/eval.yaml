@@ -21,6 +21,8 @@ record: 0                   # record the first N episodes step by step to <run d
 actions: deterministic      # a checkpoint's actions: deterministic (each layer's most likely, as rsl-rl's inference
                             #   policy) | sampled (both layers, as in training) | sampled_hi | sampled_lo; sampled
                             #   episodes draw from their own seed, so the numbers still do not depend on num_envs
+targets: policy             # a checkpoint's l*: policy (its pi_hi) | nearest (each robot's nearest undelivered disc)
+                            #   | oracle (the scripted team's assignment, which reads the weights): pi_lo without pi_hi
 
 hydra:
   callbacks:

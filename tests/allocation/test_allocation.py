@@ -13,6 +13,7 @@ import torch
 from tihdp.allocation import (
     GlobalPickSelector,
     LocalPickSelector,
+    NearestSelector,
     PriorityTargetSelector,
     global_obs,
     global_obs_dim,
@@ -221,6 +222,20 @@ def test_global_pick_of_a_delivered_object_falls_back_to_nearest_untransported()
     assert target.tolist() == [[0, 0]]
     s.delivered[:] = True
     target, has, _ = sel.select(s, None, None, t([[1, 2]], torch.long))
+    assert target.tolist() == [[0, 0]] and not has.any()
+
+
+def test_nearest_rule_picks_each_robots_nearest_undelivered_object_and_takes_no_action():
+    s = hand_scene()  # object 1 is delivered; nearest untransported: robot 0 -> 2, robot 1 -> 0
+    ids, mask = nearest_untransported(s, 3)
+    sel = NearestSelector()
+    target, has, info = sel.select(s, ids, mask)
+    assert target.tolist() == [[2, 0]] and has.all() and info == {}
+    with pytest.raises(ValueError, match="no pi_hi actions"):
+        sel.select(s, ids, mask, t([[0, 1]], torch.long))
+    s.delivered[:] = True
+    ids, mask = nearest_untransported(s, 3)
+    target, has, _ = sel.select(s, ids, mask)
     assert target.tolist() == [[0, 0]] and not has.any()
 
 

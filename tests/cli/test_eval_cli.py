@@ -70,6 +70,10 @@ def test_scenario_outside_the_repository(tmp_path):
         ("name: bad\n", ["task=bad", "+episods=2"], "error: episods: unknown key"),
         ("name: bad\n", ["task=bad", "actions=greedy"], "error: actions: must be one of deterministic, sampled"),
         ("name: bad\n", ["task=bad", "actions=sampled"], "error: actions: applies to a trained checkpoint= only"),
+        ("name: bad\n", ["task=bad", "targets=team"], "error: targets: must be one of policy, nearest, oracle"),
+        ("name: bad\n", ["task=bad", "targets=nearest"], "error: targets: applies to a trained checkpoint= only"),
+        ("name: bad\n", ["task=bad", "checkpoint=pretrained", "targets=oracle", "actions=sampled_hi"],
+         "error: actions: samples pi_hi, which targets=oracle replaces"),
         ("name: bad\n", ["task=bad", "policy=scripted_team", "policy.spacing=0"],
          "error: policy.spacing: must be > 0.0 (got 0"),
         ("name: bad\n", ["task=bad", "policy=scripted", "+policy.spacing=0.3"], "error: policy.spacing: unknown key"),
@@ -138,3 +142,14 @@ def test_checkpoints_trained_otherwise_get_a_note(tmp_path):
     r = run([f"checkpoint={plain}", *args], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "algo.targets" not in r.stderr and "other physics" not in r.stderr
+
+
+def test_a_checkpoint_runs_under_the_nearest_rule_and_says_so(tmp_path):
+    """``targets=nearest``: pi_lo of the checkpoint without its pi_hi; eval.json and the Table III line say so."""
+    r = run(["checkpoint=pretrained/tihdp/seed0", "task=paper_2L1M1H_3R", "episodes=1",
+             "num_workers=1", "targets=nearest", "out=n.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((tmp_path / "n.json").read_text())
+    assert data["targets"] == "nearest" and data["method"] == "tihdp"
+    assert "TIHDP w/ com (nearest targets):" in r.stdout
+    assert data["config"]["targets"] == "nearest"

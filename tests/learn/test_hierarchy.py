@@ -400,3 +400,40 @@ def test_clipped_value_loss_reaches_each_layer_s_ppo(tmp_path):
         runner = HierarchicalRunner(HierarchicalEnv(env, cfg.method, cfg.algo.reward), cfg)
         assert runner.alg_hi.use_clipped_value_loss is hi and runner.alg_lo.use_clipped_value_loss is lo
     env.close()
+
+
+@pytest.mark.parametrize("targets", ["nearest", "oracle"])
+def test_a_checkpoints_pi_lo_runs_under_the_nearest_rule_or_the_teams_targets_without_pi_hi(targets):
+    """``use_targets``: l* is each robot's nearest undelivered disc, or the scripted team's assignment (which reads
+    the weights), on every step, and pi_hi is never asked; ``policy`` keeps pi_hi."""
+    from tihdp import pretrained
+    from tihdp.allocation import nearest_untransported
+    from tihdp.config import ScriptedTeamConfig
+    from tihdp.control.scripted import ScriptedTeam
+
+    task, physics = load_task("paper_2L1M1H_3R"), load_physics()
+    path = pretrained.resolve("pretrained/tihdp/seed0", "checkpoint")
+    policy = HierarchicalPolicy.from_checkpoint(path, task, num_envs=2)
+    policy.use_targets(targets, physics)
+    policy.actor_hi.forward = lambda *a, **k: pytest.fail("pi_hi was asked")
+    team = ScriptedTeam(ScriptedTeamConfig(), physics)
+    env = TransportVecEnv(task, physics, num_envs=2, num_workers=0)
+    state, targeted = env.reset(), set()
+    policy.reset()
+    try:
+        for _ in range(30):
+            commands = policy.act(state)
+            h = policy.hierarchy
+            if targets == "nearest":
+                ids, mask = nearest_untransported(state, 1)
+                assert torch.equal(h.target, ids[..., 0]) and torch.equal(h.has_target, mask[..., 0])
+            else:
+                team.assign(state)
+                assert torch.equal(h.target, team.target.clamp(min=0)) and torch.equal(h.has_target, team.target >= 0)
+            targeted |= set(torch.gather(state.object_class, 1, h.target)[h.has_target].tolist())
+            state = env.step(commands).state
+    finally:
+        env.close()
+    assert (2 in targeted) == (targets == "nearest")  # only the team, which reads the weights, leaves the heavy disc
+    with pytest.raises(ValueError, match="targets must be one of policy, nearest, oracle"):
+        policy.use_targets("hungarian", physics)

@@ -13,14 +13,15 @@ from tihdp.report import aggregate, bootstrap_ci, load_evals
 from tihdp.report.render import csv_text, json_report, markdown
 
 
-def write_eval(path, task, method, train_seed, tcr, ftcr=None, actions=None):
+def write_eval(path, task, method, train_seed, tcr, ftcr=None, actions=None, targets=None):
     ftcr = [float(t >= 1.0) for t in tcr] if ftcr is None else ftcr
     path.mkdir(parents=True, exist_ok=True)
     episodes = [dict(episode=i, seed=i, tcr=t, ftcr=f, steps=10, objects=[])
                 for i, (t, f) in enumerate(zip(tcr, ftcr, strict=True))]
     data = dict(task=task, method=method, train_seed=train_seed, status="ok", policy=f"{method}:x.pt",
                 episodes=len(tcr), seed=0, tcr_mean=float(np.mean(tcr)), ftcr_mean=float(np.mean(ftcr)),
-                per_episode=episodes, **({} if actions is None else {"actions": actions}))
+                per_episode=episodes, **({} if actions is None else {"actions": actions}),
+                **({} if targets is None else {"targets": targets}))
     (path / "eval.json").write_text(json.dumps(data))
 
 
@@ -60,6 +61,17 @@ def test_sampled_actions_are_a_column_of_their_own(tmp_path):
     assert cells["tihdp"].tcr_mean == pytest.approx(0.75) and cells["tihdp"].seeds == 2
     assert cells["tihdp (sampled)"].tcr_mean == 0.0
     assert "| tihdp (sampled) |" in markdown(list(cells.values())).splitlines()[0] + " |"
+
+
+def test_pi_lo_under_another_rule_is_a_column_of_its_own(tmp_path):
+    write_eval(tmp_path / "0", "paper_2L1M1H_3R", "tihdp", 0, [1.0, 1.0], targets="policy")
+    write_eval(tmp_path / "1", "paper_2L1M1H_3R", "tihdp", 0, [0.5, 0.5], targets="nearest")
+    write_eval(tmp_path / "2", "paper_2L1M1H_3R", "tihdp", 0, [0.0, 0.0], actions="sampled_lo", targets="oracle")
+    write_eval(tmp_path / "3", "paper_2L1M1H_3R", "tihdp", 1, [0.5, 0.5])  # written before the field: pi_hi's
+    cells = {c.method: c for c in aggregate(load_evals(tmp_path)[0], num_resamples=200)}
+    assert set(cells) == {"tihdp", "tihdp (nearest targets)", "tihdp (sampled_lo, oracle targets)"}
+    assert cells["tihdp"].tcr_mean == pytest.approx(0.75) and cells["tihdp"].seeds == 2
+    assert cells["tihdp (nearest targets)"].tcr_mean == 0.5
 
 
 def test_aggregate_groups_by_task_method_and_seed(tmp_path):

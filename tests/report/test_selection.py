@@ -9,11 +9,12 @@ import pytest
 from tihdp.cli.report import main
 
 
-def write(path, checkpoint, tcr, seed=1000, task="paper_2L1M1H_3R", actions="deterministic", episodes=4):
+def write(path, checkpoint, tcr, seed=1000, task="paper_2L1M1H_3R", actions="deterministic", episodes=4,
+          targets="policy"):
     path.mkdir(parents=True)
     per_episode = [dict(episode=e, seed=seed + e, tcr=tcr, ftcr=0.0, steps=400, objects=[]) for e in range(episodes)]
     (path / "eval.json").write_text(json.dumps(dict(task=task, method="tihdp", checkpoint=checkpoint, train_seed=0,
-                                                    actions=actions, status="ok", tcr_mean=tcr,
+                                                    actions=actions, targets=targets, status="ok", tcr_mean=tcr,
                                                     per_episode=per_episode)))
 
 
@@ -34,6 +35,7 @@ def test_the_best_checkpoint_of_each_run_ties_to_the_later(tmp_path, capsys):
     (dict(checkpoint="runs/a/model_900.pt", tcr=0.5, seed=100), [], "seed: "),
     (dict(checkpoint="runs/a/model_900.pt", tcr=0.5, task="paper_3L1M1H_3R"), [], "task: the evaluations mix"),
     (dict(checkpoint="runs/a/model_900.pt", tcr=0.5, actions="sampled"), [], "actions: the evaluations mix"),
+    (dict(checkpoint="runs/a/model_900.pt", tcr=0.5, targets="nearest"), [], "targets: the evaluations mix"),
     (dict(checkpoint="runs/a/model_900.pt", tcr=0.5), ["--test-episodes", "0"], "--test-episodes: must be an"),
     (dict(checkpoint="runs/a/model_900.pt", tcr=0.5), ["--out", "/nonexistent/c.json"], "--out: cannot write"),
 ])

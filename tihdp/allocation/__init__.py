@@ -19,6 +19,7 @@ from tihdp.allocation.reward import team_reward
 from tihdp.allocation.selection import (
     GlobalPickSelector,
     LocalPickSelector,
+    NearestSelector,
     PriorityTargetSelector,
     heavy_targeted,
     light_shared,
@@ -29,6 +30,7 @@ from tihdp.allocation.selection import (
 __all__ = [
     "GlobalPickSelector",
     "LocalPickSelector",
+    "NearestSelector",
     "PriorityTargetSelector",
     "global_obs",
     "global_obs_dim",

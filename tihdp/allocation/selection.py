@@ -4,6 +4,8 @@
   priority layer (eqs 2-6), which returns l* = argmax phi (:class:`PriorityTargetSelector`).
 * Two-layered-local (Fig. 2b): pi_hi picks one of its K nearest untransported objects (:class:`LocalPickSelector`).
 * Two-layered-global (Fig. 2a): pi_hi picks any object id among all M (:class:`GlobalPickSelector`).
+* No pi_hi at all: each robot's nearest untransported object (:class:`NearestSelector`), the rule that an
+  evaluation compares a trained pi_hi with (``tihdp-eval targets=nearest``).
 
 Every selector has ``reset(env_ids=None)`` and ``select(state, ids, mask, action) -> (target, has_target, info)``,
 with ``ids, mask`` the K nearest untransported objects of :func:`~tihdp.allocation.observation.nearest_untransported`.
@@ -221,3 +223,31 @@ class GlobalPickSelector:
         target = torch.where(chosen_done, _first_valid(ids, mask), idx)
         target = torch.where(has_target, target, torch.zeros_like(target))
         return target, has_target, {"choice": idx, "fallback": chosen_done & has_target}
+
+
+class NearestSelector:
+    """l* = each robot's nearest untransported object, re-chosen every step; stateless and without pi_hi."""
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> None:
+        """Nothing to reset (kept for the common selector interface)."""
+
+    def select(
+        self, state, ids: torch.Tensor, mask: torch.Tensor, actions: None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+        """The first valid slot of ``ids``.
+
+        Args:
+            state: A :class:`~tihdp.sim.state.TransportState` (unused: ``ids`` already orders the objects).
+            ids: The K nearest untransported objects, nearest first. Shape: (B, N, K) long.
+            mask: False for padding slots. Shape: (B, N, K) bool.
+            actions: Must be None: this rule takes no pi_hi action.
+
+        Returns:
+            target: Shape: (B, N) long, 0 where every object is delivered. has_target: Shape: (B, N) bool.
+            info: empty.
+        """
+        if actions is not None:
+            raise ValueError("the nearest rule takes no pi_hi actions (pass None)")
+        if ids.shape[-1] < 1:
+            raise ValueError("the nearest rule needs K >= 1 slots.")
+        return _first_valid(ids, mask), mask.any(-1), {}

@@ -48,12 +48,18 @@ def parse(cfg: DictConfig):
     policy = to_typed(policy_node, POLICIES[name], "policy")
     integers = ("episodes", "seed", "num_envs", "num_workers", "record")
     top = top_level(cfg, ("task", "physics", "policy"),
-                    (*integers, "out", "checkpoint", "skip_unsupported", "actions"), integers)
+                    (*integers, "out", "checkpoint", "skip_unsupported", "actions", "targets"), integers)
     run = EvalConfig(task=task, physics=physics, policy=policy, **top)
     check_rules(run, "")
     if run.actions != "deterministic" and not run.checkpoint:
         raise ConfigError("actions", f"applies to a trained checkpoint= only; policy={run.policy.name} has no "
                                      f"action distribution (got {run.actions!r}; leave it deterministic)")
+    if run.targets != "policy" and not run.checkpoint:
+        raise ConfigError("targets", f"applies to a trained checkpoint= only; policy={run.policy.name} picks its own "
+                                     f"targets (got {run.targets!r}; leave it policy)")
+    if run.targets != "policy" and run.actions in ("sampled", "sampled_hi"):
+        raise ConfigError("actions", f"samples pi_hi, which targets={run.targets} replaces (got {run.actions!r}; "
+                                     "use deterministic or sampled_lo)")
     return run
 
 
@@ -75,7 +81,8 @@ def _main(cfg: DictConfig) -> dict:
     run = parse(cfg)
     num_envs = min(run.num_envs, run.episodes)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    identity = dict(task=run.task.name, method=None, checkpoint=None, train_seed=None, actions=run.actions)
+    identity = dict(task=run.task.name, method=None, checkpoint=None, train_seed=None, actions=run.actions,
+                    targets=run.targets)
     if run.checkpoint:
         import torch
 
@@ -101,6 +108,7 @@ def _main(cfg: DictConfig) -> dict:
             run.physics = checkpoint_physics(trained, cfg)
             with open_dict(cfg):
                 cfg.physics = OmegaConf.create(dataclasses.asdict(run.physics))
+        controller.use_targets(run.targets, run.physics)
         differences = [] if trained is None else physics_differences(trained, run.physics)
         if differences:
             print(f"note: evaluating {path} under other physics than it was trained with: "

@@ -70,6 +70,10 @@ POLICIES = {"scripted": ScriptedPolicyConfig, "scripted_team": ScriptedTeamConfi
 
 
 EVAL_ACTIONS = ("deterministic", "sampled", "sampled_hi", "sampled_lo")
+EVAL_TARGETS = ("policy", "nearest", "oracle")
+"""Where ``tihdp-eval targets=`` takes a checkpoint's l* from: its pi_hi (the method), each robot's nearest
+undelivered disc, or the scripted team's assignment (which reads the weights). The last two replace pi_hi, so that
+pi_hi's share of a result can be told from pi_lo's."""
 """How a trained hierarchy picks each layer's action at evaluation (``tihdp-eval actions=``)."""
 
 
@@ -94,6 +98,9 @@ class EvalConfig:
     actions: str = _f("deterministic", "how a checkpoint's layers pick actions: deterministic (most likely, as "
                                        "rsl-rl's inference policy), sampled (both layers), sampled_hi, sampled_lo; "
                                        "sampled ones draw from each episode's seed", choices=EVAL_ACTIONS)
+    targets: str = _f("policy", "where a checkpoint's l* comes from: policy (its pi_hi and method), nearest (each "
+                                "robot's nearest undelivered disc) or oracle (the scripted team's assignment, which "
+                                "reads the weights); the last two run pi_lo without pi_hi", choices=EVAL_TARGETS)
 
     def check(self) -> list[tuple[str, str]]:
         if self.seed + self.episodes > 2**32:

@@ -28,6 +28,7 @@ from tensordict import TensorDict
 from tihdp.allocation import (
     GlobalPickSelector,
     LocalPickSelector,
+    NearestSelector,
     PriorityTargetSelector,
     global_obs,
     heavy_targeted,
@@ -36,7 +37,7 @@ from tihdp.allocation import (
     team_reward,
     understaffed,
 )
-from tihdp.config.schema import TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
+from tihdp.config.schema import EVAL_TARGETS, TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
@@ -100,6 +101,23 @@ class TeamSelector:
             raise ValueError("the oracle's targets take no pi_hi actions (pass None)")
         self.team.assign(state)
         return self.team.target.clamp(min=0), self.team.target >= 0, {}
+
+
+def replacement_selector(targets: str, physics):
+    """The selector that gives l* without pi_hi for ``targets``: the scripted team's assignment (``oracle``) or each
+    robot's nearest undelivered disc (``nearest``); None for ``policy``, pi_hi through the method's own selector.
+
+    Args:
+        targets: One of :data:`~tihdp.config.schema.EVAL_TARGETS` (training allows :data:`TARGETS`).
+        physics: The :class:`~tihdp.config.schema.PhysicsConfig` the scripted team plans with.
+    """
+    if targets == "oracle":
+        return TeamSelector(ScriptedTeam(ScriptedTeamConfig(), physics))
+    if targets == "nearest":
+        return NearestSelector()
+    if targets == "policy":
+        return None
+    raise ValueError(f"targets must be one of {EVAL_TARGETS} (got {targets!r})")
 
 
 class Hierarchy:
@@ -220,8 +238,7 @@ class HierarchicalEnv:
         if targets not in TARGETS:
             raise ValueError(f"targets must be one of {TARGETS} (got {targets!r})")
         self.env, self.targets, self.device = env, targets, device
-        selector = TeamSelector(ScriptedTeam(ScriptedTeamConfig(), env.physics)) if targets == "oracle" else None
-        self.hierarchy = Hierarchy(env.num_envs, env.task, method, device, selector)
+        self.hierarchy = Hierarchy(env.num_envs, env.task, method, device, replacement_selector(targets, env.physics))
         self.num_envs, self.num_robots = env.num_envs, env.task.num_robots
         self.reward_cfg = reward
         self.dt = 1.0 / env.physics.control_freq

@@ -21,6 +21,7 @@ from rsl_rl.utils import resolve_callable
 
 from tihdp.config.schema import (
     EVAL_ACTIONS,
+    EVAL_TARGETS,
     LayerConfig,
     MethodConfig,
     NetworkConfig,
@@ -30,7 +31,7 @@ from tihdp.config.schema import (
 from tihdp.config.validate import ConfigError, to_typed
 from tihdp.learn.checkpoint import read as read_checkpoint
 from tihdp.learn.distributions import CategoricalDistribution
-from tihdp.learn.hierarchy import Hierarchy, hi_action_dim, hi_num_choices
+from tihdp.learn.hierarchy import Hierarchy, hi_action_dim, hi_num_choices, replacement_selector
 from tihdp.learn.models import model_cfgs
 from tihdp.sim.state import TransportState
 
@@ -63,6 +64,8 @@ class HierarchicalPolicy:
         self.train_config = train_config or {}
         """The resolved training config stored in the checkpoint (task, method, algo, seed)."""
         self.actions = actions
+        self.targets = "policy"
+        """Where l* comes from (:meth:`use_targets`)."""
         self.sample_hi, self.sample_lo = actions in ("sampled", "sampled_hi"), actions in ("sampled", "sampled_lo")
         self._streams = [torch.Generator().manual_seed(e) for e in range(hierarchy.num_envs)]
 
@@ -123,11 +126,27 @@ class HierarchicalPolicy:
         self.allocate(state)
         return self.control(state)
 
+    def use_targets(self, targets: str, physics: PhysicsConfig) -> None:
+        """Take l* from ``targets`` (:data:`~tihdp.config.schema.EVAL_TARGETS`): ``policy`` keeps pi_hi and the
+        method's selector; ``nearest`` and ``oracle`` replace both, so that pi_lo runs under a fixed rule.
+
+        Args:
+            physics: What the scripted team (``oracle``) plans with: the physics the episodes run under.
+        """
+        if targets not in EVAL_TARGETS:
+            raise ValueError(f"targets must be one of {', '.join(EVAL_TARGETS)} (got {targets!r})")
+        if targets != "policy":
+            self.hierarchy.selector = replacement_selector(targets, physics)
+            self.hierarchy.reset()
+        self.targets = targets
+
     @torch.no_grad()
     def allocate(self, state: TransportState) -> None:
-        """The upper layers alone: pi_hi and the method's selector set ``hierarchy.target`` / ``has_target``."""
+        """The upper layers alone: pi_hi and the method's selector (or the rule of :meth:`use_targets`) set
+        ``hierarchy.target`` / ``has_target``."""
         h = self.hierarchy
-        h.select(state, self._act(self.actor_hi, h.observe_hi(state), self.sample_hi))
+        obs = h.observe_hi(state)  # also the K nearest ids that the selectors read
+        h.select(state, self._act(self.actor_hi, obs, self.sample_hi) if self.targets == "policy" else None)
 
     @torch.no_grad()
     def control(self, state: TransportState) -> torch.Tensor:

@@ -120,12 +120,24 @@ def actions_of(summary: dict) -> str:
     return summary.get("actions", "deterministic")
 
 
+def targets_of(summary: dict) -> str:
+    """Where an evaluation's l* came from (``tihdp-eval targets=``); files written before the field held pi_hi's."""
+    return summary.get("targets", "policy")
+
+
+def variant(summary: dict, actions_suffix: str = "") -> str:
+    """How an evaluation differs from the method as trained, e.g. ``" (sampled, nearest targets)"``; "" if not."""
+    actions, targets = actions_of(summary), targets_of(summary)
+    parts = ([] if actions == "deterministic" else [actions + actions_suffix]) + (
+        [] if targets == "policy" else [f"{targets} targets"])
+    return f" ({', '.join(parts)})" if parts else ""
+
+
 def method_label(summary: dict) -> str:
-    """The cell's column: the method, with its actions where they were not the deterministic ones (a sampled
-    evaluation is a column of its own, never pooled with the deterministic one)."""
+    """The cell's column: the method, with its actions and targets where they were not the trained ones (a sampled
+    evaluation, or pi_lo under the nearest rule, is a column of its own, never pooled with the method's)."""
     method = summary.get("method") or str(summary.get("policy", "?")).split(":")[0]
-    actions = actions_of(summary)
-    return method if actions == "deterministic" else f"{method} ({actions})"
+    return method + variant(summary)
 
 
 def aggregate(evaluated: list[dict], num_resamples: int = 10_000) -> list[Cell]:

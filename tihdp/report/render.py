@@ -117,7 +117,7 @@ def table3_row(summary: dict) -> str | None:
     saying why there is no row where the scenario was changed by task overrides."""
     import numpy as np
 
-    from tihdp.report.aggregate import actions_of, bootstrap_ci
+    from tihdp.report.aggregate import bootstrap_ci, variant
     from tihdp.report.scenario import scenario_changes
 
     ref = PAPER_TABLE3.get(summary.get("task"), {}).get(summary.get("method"))
@@ -130,9 +130,7 @@ def table3_row(summary: dict) -> str | None:
     tcr = np.array([e["tcr"] for e in summary["per_episode"]])
     ftcr = np.array([e["ftcr"] for e in summary["per_episode"]])
     (tl, th), (fl, fh) = bootstrap_ci([tcr]), bootstrap_ci([ftcr])
-    actions = actions_of(summary)
-    title = (f"Table III  {summary['task']}  {METHOD_TITLES[summary['method']]}"
-             + ("" if actions == "deterministic" else f" ({actions} actions)"))
+    title = f"Table III  {summary['task']}  {METHOD_TITLES[summary['method']]}" + variant(summary, " actions")
     return (f"{title}:  TCR {_fmt(tcr.mean())} [{_fmt(tl)}, {_fmt(th)}]  FTCR {_fmt(ftcr.mean())} "
             f"[{_fmt(fl)}, {_fmt(fh)}]  ({tcr.size} episodes, 95 % CI)\n"
             f"{'paper':>{len(title)}}:  TCR {_fmt(ref['tcr'])}                  FTCR {_fmt(ref['ftcr'])}")

@@ -11,7 +11,7 @@ import re
 from collections import defaultdict
 from pathlib import Path
 
-from tihdp.report.aggregate import actions_of
+from tihdp.report.aggregate import actions_of, targets_of
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 
@@ -39,7 +39,7 @@ def choose(evaluated: list[dict], test_seeds: range | None = None) -> dict[str, 
         run = str(Path(summary["checkpoint"]).parent)
         runs[run][int(match.group(1))] = float(summary["tcr_mean"])
         episodes[run].add(len(summary["per_episode"]))
-    for key, value_of in (("task", lambda s: s["task"]), ("actions", actions_of)):
+    for key, value_of in (("task", lambda s: s["task"]), ("actions", actions_of), ("targets", targets_of)):
         values = {value_of(s) for s in evaluated}
         if len(values) > 1:
             raise ValueError(f"{key}: the evaluations mix {', '.join(sorted(map(str, values)))}; choose on one")
