@@ -70,11 +70,11 @@ POLICIES = {"scripted": ScriptedPolicyConfig, "scripted_team": ScriptedTeamConfi
 
 
 EVAL_ACTIONS = ("deterministic", "sampled", "sampled_hi", "sampled_lo")
+"""How a trained hierarchy picks each layer's action at evaluation (``tihdp-eval actions=``)."""
 EVAL_TARGETS = ("policy", "nearest", "oracle")
 """Where ``tihdp-eval targets=`` takes a checkpoint's l* from: its pi_hi (the method), each robot's nearest
 undelivered disc, or the scripted team's assignment (which reads the weights). The last two replace pi_hi, so that
 pi_hi's share of a result can be told from pi_lo's."""
-"""How a trained hierarchy picks each layer's action at evaluation (``tihdp-eval actions=``)."""
 
 
 @dataclass

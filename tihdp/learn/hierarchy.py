@@ -117,7 +117,7 @@ def replacement_selector(targets: str, physics):
         return NearestSelector()
     if targets == "policy":
         return None
-    raise ValueError(f"targets must be one of {EVAL_TARGETS} (got {targets!r})")
+    raise ValueError(f"targets must be one of {', '.join(EVAL_TARGETS)} (got {targets!r})")
 
 
 class Hierarchy:
