@@ -163,6 +163,9 @@ class PPOConfig:
     value_loss_coef: float = _f(1.0, "value-loss weight", ge=0.0)
     entropy_coef: float = _f(0.01, "entropy bonus", ge=0.0)
     max_grad_norm: float = _f(1.0, "gradient clipping", gt=0.0)
+    teacher_coef: float = _f(0.0, "weight of the cross-entropy between the actor and the scripted pusher's command "
+                                  "for the robot's l*, added to each mini-batch's loss (pi_lo only; docs/method.md)",
+                             ge=0.0)
     use_clipped_value_loss: bool = _f(False, "rsl-rl's clipped value loss: clip_param (in return units) around the "
                                              "rollout values; off, since returns run to tens and the clip would "
                                              "bind on most samples")
@@ -201,6 +204,12 @@ def _hi_layer() -> LayerConfig:
     return LayerConfig(ppo=PPOConfig(entropy_coef=0.0), network=NetworkConfig(recurrent=True))
 
 
+def _lo_layer() -> LayerConfig:
+    # pi_lo learns from the scripted pusher's command for its l* beside PPO, at a fixed rate: the teacher's pull
+    # is a KL that the adaptive schedule would answer by holding the rate at its lower bound (docs/method.md)
+    return LayerConfig(ppo=PPOConfig(schedule="fixed", teacher_coef=1.0))
+
+
 @dataclass
 class RewardConfig:
     """Scales of the reward terms (eqs 7-9); each term is logged by name."""
@@ -232,13 +241,19 @@ class AlgoConfig:
                                   "until its iteration reaches this)", ge=1)
     save_interval: int = _f(50, "iterations between checkpoints", ge=1)
     hi: LayerConfig = field(default_factory=_hi_layer)
-    lo: LayerConfig = field(default_factory=LayerConfig)
+    lo: LayerConfig = field(default_factory=_lo_layer)
     reward: RewardConfig = field(default_factory=RewardConfig)
     targets: str = _f("policy", "where l* comes from in training: policy (pi_hi through the method's selector, the "
                                 "paper) or oracle (the scripted team's assignment, which reads the weights; pi_hi "
                                 "neither acts nor learns)", choices=TARGETS)
     """``oracle`` trains pi_lo alone under a privileged teacher's targets (docs/method.md), not a method of the
     paper."""
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.hi.ppo.teacher_coef:
+            return [("hi.ppo.teacher_coef", f"must be 0: the scripted pusher teaches pi_lo only (got "
+                                            f"{self.hi.ppo.teacher_coef})")]
+        return []
 
 
 @dataclass

@@ -90,6 +90,15 @@ def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Ten
     return 3 * move + turn, lined_up
 
 
+def target_push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, state: TransportState,
+                         target: torch.Tensor, has_target: torch.Tensor, careful: bool = False) -> torch.Tensor:
+    """:func:`push_commands` of every robot for its own target object, with no offset; a robot without a target
+    idles. target, has_target: Shapes: (B, N). Returns command indices of shape (B, N)."""
+    command, _ = push_commands(cfg, disc_radius, state.robot_pose, _gather(state.object_pos, target),
+                               _gather(state.goal_pos, target), torch.zeros_like(state.robot_pose[..., 0]), careful)
+    return torch.where(has_target, command, torch.full_like(command, IDLE))
+
+
 def _push_axes(disc: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Unit vector from the disc towards its goal, and that vector turned 90 degrees left. Shapes: (..., 2)."""
     u = goal - disc
@@ -126,11 +135,7 @@ class ScriptedPusher:
         # nearest undelivered object of each robot
         dist = torch.cdist(pos, state.object_pos)  # (B, N, M)
         dist = dist.masked_fill(state.delivered.unsqueeze(1), float("inf"))
-        target = dist.argmin(-1)  # (B, N)
-        any_left = torch.isfinite(dist).any(-1)
-        command, _ = push_commands(self.cfg, self.disc_radius, state.robot_pose, _gather(state.object_pos, target),
-                                   _gather(state.goal_pos, target), torch.zeros_like(pos[..., 0]))
-        return torch.where(any_left, command, torch.full_like(command, IDLE))
+        return target_push_commands(self.cfg, self.disc_radius, state, dist.argmin(-1), torch.isfinite(dist).any(-1))
 
 
 def team_assignment(distance: np.ndarray, slot_object: np.ndarray, object_slots: np.ndarray) -> np.ndarray:

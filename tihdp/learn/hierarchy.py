@@ -13,6 +13,8 @@ of env b, for both layers (:meth:`Hierarchy.to_agents`). Observation groups (Ten
   input of any network). Shape: (B * N, K + 2).
 - ``lo_actor``: o_lo of paper IV-B-3 for the current target l*. Shape: (B * N, F_lo).
 - ``lo_critic``: o_lo plus the global state and the allocation state.
+- ``lo_teacher`` (training with ``algo.lo.ppo.teacher_coef`` > 0): the scripted pusher's command for each robot's
+  l* (:data:`~tihdp.learn.models.TEACHER_GROUP`; not an input of any network). Shape: (B * N, 1).
 
 One control step: :meth:`HierarchicalEnv.observe_hi` -> pi_hi acts -> :meth:`HierarchicalEnv.select` (priorities,
 l*) -> :meth:`HierarchicalEnv.observe_lo` -> pi_lo acts -> :meth:`HierarchicalEnv.step` (commands to the env,
@@ -37,13 +39,20 @@ from tihdp.allocation import (
     team_reward,
     understaffed,
 )
-from tihdp.config.schema import EVAL_TARGETS, TARGETS, MethodConfig, RewardConfig, ScriptedTeamConfig
+from tihdp.config.schema import (
+    EVAL_TARGETS,
+    TARGETS,
+    MethodConfig,
+    RewardConfig,
+    ScriptedPolicyConfig,
+    ScriptedTeamConfig,
+)
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
-from tihdp.control.scripted import ScriptedTeam
+from tihdp.control.scripted import ScriptedTeam, target_push_commands
 from tihdp.learn.adapter import episode_log, global_state
-from tihdp.learn.models import BITS_GROUP
+from tihdp.learn.models import BITS_GROUP, TEACHER_GROUP
 from tihdp.sim.state import TransportState
 
 
@@ -259,9 +268,17 @@ class HierarchicalEnv:
         """l* from pi_hi's actions (None with ``targets="oracle"``; :meth:`Hierarchy.select`)."""
         self.hierarchy.select(self.state, hi_actions)
 
-    def observe_lo(self) -> TensorDict:
-        """pi_lo's observation groups of the current state and l* (:meth:`Hierarchy.observe_lo`)."""
-        return self.hierarchy.observe_lo(self.state)
+    def observe_lo(self, teacher: bool = False) -> TensorDict:
+        """pi_lo's observation groups of the current state and l* (:meth:`Hierarchy.observe_lo`); with ``teacher``
+        also :data:`~tihdp.learn.models.TEACHER_GROUP`, the scripted pusher's command for each robot's l*
+        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings)."""
+        obs = self.hierarchy.observe_lo(self.state)
+        if teacher:
+            h = self.hierarchy
+            command = target_push_commands(ScriptedPolicyConfig(), self.env.physics.disc.radius, self.state,
+                                           h.target, h.has_target, careful=True)
+            obs[TEACHER_GROUP] = h.to_agents(command.float().unsqueeze(-1))
+        return obs
 
     def step(self, lo_actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
         """Apply pi_lo's commands for one control step.

@@ -19,6 +19,9 @@ BERNOULLI = "tihdp.learn.distributions:BernoulliDistribution"
 MASKED_MODELS = {False: "tihdp.learn.models:MaskedBitsMLPModel", True: "tihdp.learn.models:MaskedBitsRNNModel"}
 BITS_GROUP = "hi_bits"
 """The observation group that marks pi_hi's bits that act on l* (1.) and those that do not (0.)."""
+TEACHER_GROUP = "lo_teacher"
+"""The observation group of the scripted pusher's command for each robot's l* (pi_lo's teacher; not an input of any
+network)."""
 
 
 class _MaskedBits:
@@ -86,7 +89,8 @@ def build_ppo(obs: TensorDict, prefix: str, num_agents: int, num_actions: int, l
                       "desired_kl": p.desired_kl, "num_learning_epochs": p.num_learning_epochs,
                       "num_mini_batches": p.num_mini_batches, "clip_param": p.clip_param, "gamma": p.gamma,
                       "lam": p.lam, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,
-                      "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": p.use_clipped_value_loss},
+                      "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": p.use_clipped_value_loss,
+                      "teacher_coef": p.teacher_coef},
         "actor": actor,
         "critic": critic,
         "multi_gpu": None,

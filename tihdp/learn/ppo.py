@@ -1,10 +1,12 @@
-"""rsl-rl's PPO with the actor's and the critic's steps kept apart (plugged in through ``algorithm.class_name``).
+"""rsl-rl's PPO with the actor's and the critic's steps kept apart (plugged in through ``algorithm.class_name``),
+and an optional teacher term.
 
 rsl-rl 5.5.1 trains actor and critic with one Adam at one learning rate, which its adaptive schedule sets from
 the actor's KL alone: an update that moves the policy too far also slows the critic, and a quiet policy speeds
 it up, up to rsl-rl's bounds of 1e-5 and 1e-2. Here the critic has an Adam of its own at a fixed rate
-(``critic_learning_rate``), and the schedule's rate is held within ``learning_rate_bounds``. Everything else,
-the update loop included, is rsl-rl's.
+(``critic_learning_rate``), and the schedule's rate is held within ``learning_rate_bounds``. With
+``teacher_coef`` > 0 each mini-batch's loss also holds the actor's cross-entropy to a teacher's action
+(:class:`TeacherLoss`). Everything else, the update loop included, is rsl-rl's.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ from collections.abc import Iterable
 
 import torch
 from rsl_rl.algorithms import PPO
+
+from tihdp.learn.models import TEACHER_GROUP
 
 
 class ActorCriticOptimizer:
@@ -47,17 +51,43 @@ class ActorCriticOptimizer:
         self.critic.load_state_dict(state["critic"])
 
 
+class TeacherLoss:
+    """The actor's cross-entropy to a teacher's action, -log pi(a_teacher | o), averaged over a mini-batch.
+
+    The teacher's action is stored with the rollout as the observation group :data:`TEACHER_GROUP`, which no
+    network reads. rsl-rl's PPO adds one auxiliary actor loss per mini-batch, ``mirror_loss_coeff *
+    compute_loss(actor, batch, n)``, through the interface of its symmetry extension; this class implements that
+    interface (without augmenting the batch), so the update loop stays rsl-rl's own. The actor's distribution is
+    the one of the mini-batch's forward pass that PPO has just run.
+    """
+
+    use_data_augmentation = False
+    use_mirror_loss = True
+
+    def __init__(self, coef: float):
+        self.mirror_loss_coeff = float(coef)
+
+    def augment_batch(self, batch, original_batch_size: int) -> None:
+        """Leave the mini-batch as it is."""
+
+    def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
+        """The mean of -log pi(teacher's action) over the mini-batch's samples."""
+        teacher = batch.observations[TEACHER_GROUP][:original_batch_size]
+        return -actor.get_output_log_prob(teacher).mean()
+
+
 class SplitPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with :class:`ActorCriticOptimizer` and a bounded scheduled rate.
 
     Args:
         critic_learning_rate: The critic's fixed Adam rate.
         learning_rate_bounds: ``(low, high)`` for the actor's rate under the adaptive schedule.
+        teacher_coef: Weight of :class:`TeacherLoss` (0: none); the observations then hold :data:`TEACHER_GROUP`.
         *args, **kwargs: rsl-rl's PPO arguments.
     """
 
     def __init__(self, *args, critic_learning_rate: float = 3e-4,
-                 learning_rate_bounds: tuple[float, float] = (1e-5, 1e-2), **kwargs):
+                 learning_rate_bounds: tuple[float, float] = (1e-5, 1e-2), teacher_coef: float = 0.0, **kwargs):
         low, high = learning_rate_bounds
         if not 0.0 < low <= high:
             raise ValueError(f"learning_rate_bounds must satisfy 0 < low <= high (got {learning_rate_bounds})")
@@ -65,6 +95,17 @@ class SplitPPO(PPO):
         super().__init__(*args, **kwargs)
         self.optimizer = ActorCriticOptimizer(self.actor.parameters(), self.critic.parameters(),
                                               self.learning_rate, critic_learning_rate)
+        if teacher_coef < 0:
+            raise ValueError(f"teacher_coef must be >= 0 (got {teacher_coef})")
+        if teacher_coef > 0:
+            self.symmetry = TeacherLoss(teacher_coef)
+
+    def update(self) -> dict[str, float]:
+        """rsl-rl's update; the teacher term's mean is reported as ``teacher``."""
+        loss = super().update()
+        if isinstance(self.symmetry, TeacherLoss):
+            loss["teacher"] = loss.pop("symmetry")
+        return loss
 
     @property
     def learning_rate(self) -> float:

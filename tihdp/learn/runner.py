@@ -60,7 +60,9 @@ class HierarchicalRunner:
         self.alg_hi = build_ppo(henv.observe_hi(), "hi", agents, width, algo.hi, dist, choices,
                                 algo.num_steps_per_env, self.device,
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
-        self.alg_lo = build_ppo(henv.observe_lo(), "lo", agents, 1, algo.lo, "categorical", 9,
+        self.teacher = algo.lo.ppo.teacher_coef > 0
+        """pi_lo's observations hold the scripted pusher's command for l*, which its teacher term reads."""
+        self.alg_lo = build_ppo(henv.observe_lo(self.teacher), "lo", agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
         self.oracle = algo.targets == "oracle"
         """The scripted team's targets: pi_hi neither acts nor learns."""
@@ -81,7 +83,7 @@ class HierarchicalRunner:
         logs: dict[str, list] = {}
         for _ in range(self.cfg.algo.num_steps_per_env):
             h.select(None if self.oracle else self.alg_hi.act(obs_hi))
-            a_lo = self.alg_lo.act(h.observe_lo())
+            a_lo = self.alg_lo.act(h.observe_lo(self.teacher))
             r_hi, r_lo, dones, extras = h.step(a_lo)
             obs_hi = h.observe_hi()
             if not self.oracle:
@@ -99,7 +101,7 @@ class HierarchicalRunner:
         if not self.oracle:
             self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
-        self.alg_lo.compute_returns(h.observe_lo())
+        self.alg_lo.compute_returns(h.observe_lo(self.teacher))
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
 
     def learn(self, num_iterations: int, progress=print) -> Path | None:

@@ -1,0 +1,103 @@
+"""pi_lo's teacher term: the scripted pusher's command for l* in pi_lo's observations, and the cross-entropy to it
+in each PPO mini-batch (algo.lo.ppo.teacher_coef)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from learn_helpers import make_runner, small_cfg
+from tensordict import TensorDict
+
+from tihdp.config import ConfigError, load_task
+from tihdp.config.schema import LayerConfig, ScriptedPolicyConfig
+from tihdp.config.validate import check_rules
+from tihdp.control.commands import NUM_COMMANDS
+from tihdp.control.scripted import IDLE, target_push_commands
+from tihdp.learn.models import TEACHER_GROUP, build_ppo
+
+TASK = load_task("paper_2L1M1H_3R", episode_length=50)
+
+
+def _ppo(coef: float, teacher: torch.Tensor):
+    torch.manual_seed(0)
+    layer = LayerConfig()
+    layer.network.hidden_dims, layer.network.critic_hidden_dims = [16], [16]
+    layer.ppo.teacher_coef, layer.ppo.schedule, layer.ppo.learning_rate = coef, "fixed", 1e-2
+    layer.ppo.learning_rate_bounds = [1e-4, 1e-2]
+    n = teacher.shape[0]
+    obs = TensorDict({"x_actor": torch.randn(n, 3), "x_critic": torch.randn(n, 5), TEACHER_GROUP: teacher},
+                     batch_size=[n])
+    return build_ppo(obs, "x", n, 1, layer, "categorical", NUM_COMMANDS, 4, "cpu"), obs
+
+
+def _teacher_prob(alg, obs, teacher) -> float:
+    with torch.no_grad():
+        alg.actor(obs, stochastic_output=True)
+        return alg.actor.get_output_log_prob(teacher).exp().mean().item()
+
+
+@pytest.mark.parametrize("coef", [0.0, 1.0])
+def test_an_update_pulls_the_actor_towards_the_teacher_s_command_only_with_the_term(coef):
+    """Equal rewards leave PPO's surrogate nothing to follow: only the teacher term moves the actor, towards the
+    teacher's commands, and the update reports its mean cross-entropy."""
+    teacher = torch.randint(NUM_COMMANDS, (32, 1)).float()
+    alg, obs = _ppo(coef, teacher)
+    before = _teacher_prob(alg, obs, teacher)
+    for _ in range(4):
+        alg.act(obs)
+        alg.process_env_step(obs, torch.ones(32), torch.zeros(32), {})
+    alg.compute_returns(obs)
+    loss = alg.update()
+    after = _teacher_prob(alg, obs, teacher)
+    if coef:
+        assert after > 1.3 * before
+        assert 0.0 < loss["teacher"] < torch.log(torch.tensor(float(NUM_COMMANDS))).item() + 0.1
+    else:
+        assert abs(after - before) < 0.01 and "teacher" not in loss and "symmetry" not in loss
+
+
+def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_for_its_target():
+    cfg = small_cfg(TASK, "tihdp")
+    cfg.algo.lo.ppo.teacher_coef = 1.0
+    runner, env = make_runner(TASK, "tihdp", cfg=cfg)
+    try:
+        h = runner.henv.hierarchy
+        runner.henv.select(runner.alg_hi.act(runner.henv.observe_hi()))
+        h.has_target[0, 0] = False  # a robot without a target idles
+        lo = runner.henv.observe_lo(teacher=True)
+        expected = target_push_commands(ScriptedPolicyConfig(), env.physics.disc.radius, runner.henv.state, h.target,
+                                        h.has_target, careful=True)
+        assert torch.equal(lo[TEACHER_GROUP], expected.reshape(-1, 1).float())
+        assert lo[TEACHER_GROUP][0, 0] == IDLE and TEACHER_GROUP not in runner.henv.observe_lo().keys()
+    finally:
+        env.close()
+
+
+def test_training_with_the_teacher_logs_its_loss():
+    cfg = small_cfg(TASK, "tihdp")
+    cfg.algo.lo.ppo.teacher_coef = 0.5
+    logged = {}
+
+    class Writer:
+        def add_scalar(self, tag, value, step):
+            logged[tag] = value
+
+        def stop(self):
+            pass
+
+    runner, env = make_runner(TASK, "tihdp", cfg=cfg, writer=Writer())
+    try:
+        runner.learn(1, progress=lambda line: None)
+    finally:
+        env.close()
+    assert logged["Loss/lo_teacher"] > 0 and "Loss/hi_teacher" not in logged and "Loss/lo_symmetry" not in logged
+
+
+def test_only_pi_lo_has_a_teacher():
+    cfg = small_cfg(TASK, "tihdp")
+    cfg.algo.hi.ppo.teacher_coef = 1.0
+    with pytest.raises(ConfigError, match=r"algo\.hi\.ppo\.teacher_coef.*pi_lo only"):
+        check_rules(cfg, "")
+    cfg.algo.hi.ppo.teacher_coef, cfg.algo.lo.ppo.teacher_coef = 0.0, -1.0
+    with pytest.raises(ConfigError, match=r"algo\.lo\.ppo\.teacher_coef.*>= 0"):
+        check_rules(cfg, "")
