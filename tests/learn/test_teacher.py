@@ -73,9 +73,12 @@ def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_for_its_target(
         env.close()
 
 
-def test_training_with_the_teacher_logs_its_loss():
+@pytest.mark.parametrize("recurrent", [False, True])
+def test_training_with_the_teacher_logs_its_loss(recurrent):
+    """Also for a recurrent pi_lo, whose mini-batches hold the teacher group as padded trajectories."""
     cfg = small_cfg(TASK, "tihdp")
     cfg.algo.lo.ppo.teacher_coef = 0.5
+    cfg.algo.lo.network.recurrent = recurrent
     logged = {}
 
     class Writer:

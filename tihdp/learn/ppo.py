@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 import torch
 from rsl_rl.algorithms import PPO
+from rsl_rl.utils import unpad_trajectories
 
 from tihdp.learn.models import TEACHER_GROUP
 
@@ -73,6 +74,8 @@ class TeacherLoss:
     def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
         """The mean of -log pi(teacher's action) over the mini-batch's samples."""
         teacher = batch.observations[TEACHER_GROUP][:original_batch_size]
+        if actor.is_recurrent:  # padded trajectories, as the recurrent actor's output is not
+            teacher = unpad_trajectories(teacher, batch.masks)
         return -actor.get_output_log_prob(teacher).mean()
 
 
