@@ -101,7 +101,7 @@ class HierarchicalRunner:
         if not self.oracle:
             self.alg_hi.compute_returns(obs_hi)
         # pi_lo's bootstrap value: o_lo of the state reached, for the target l* it is pursuing
-        self.alg_lo.compute_returns(h.observe_lo(self.teacher))
+        self.alg_lo.compute_returns(h.observe_lo())  # the critic alone reads it: no teacher commands
         return obs_hi, {k: torch.cat(v).mean().item() for k, v in logs.items()}
 
     def learn(self, num_iterations: int, progress=print) -> Path | None:
