@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from tihdp.config import ScriptedTeamConfig, load_task
-from tihdp.control.scripted import ScriptedTeam, team_assignment
+from tihdp.control.scripted import ScriptedTeam, abreast_offsets, team_assignment
 from tihdp.eval.rollout import run_episodes
 from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
@@ -117,3 +117,19 @@ def test_team_numbers_do_not_depend_on_parallelism(physics):
     one = _rollout(task, physics, episodes=3, num_envs=1)
     many = _rollout(task, physics, episodes=3, num_envs=2, workers=2)
     assert one["per_episode"] == many["per_episode"]
+
+
+def test_robots_sharing_a_target_push_abreast_in_the_order_they_stand():
+    # disc at the origin, goal along +x: a robot's lateral position is its y. Robots 0 and 2 share object 0
+    # (robot 2 stands to the left), robot 1 has object 1 alone, robot 3 has no target
+    pos = torch.tensor([[[-0.5, -0.1], [1.0, 1.0], [-0.5, 0.2], [0.0, 3.0]]])
+    disc, goal = torch.zeros(1, 4, 2), torch.tensor([[[2.0, 0.0]] * 4])
+    target, has = torch.tensor([[0, 1, 0, 0]]), torch.tensor([[True, True, True, False]])
+    offset = abreast_offsets(pos, disc, goal, target, has, 0.32)
+    assert torch.allclose(offset, torch.tensor([[-0.16, 0.0, 0.16, 0.0]]))
+    # three robots on one object spread over three lines; with the goal along -x, left and right swap
+    offset = abreast_offsets(pos[:, [0, 2, 3]], disc[:, :3], -goal[:, :3], torch.zeros(1, 3, dtype=torch.long),
+                             torch.ones(1, 3, dtype=torch.bool), 0.32)
+    assert torch.allclose(offset, torch.tensor([[0.32, 0.0, -0.32]]))
+    # no spacing: everyone on the centre line
+    assert torch.equal(abreast_offsets(pos, disc, goal, target, has, 0.0), torch.zeros(1, 4))
