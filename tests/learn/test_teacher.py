@@ -9,7 +9,7 @@ from learn_helpers import make_runner, small_cfg
 from tensordict import TensorDict
 
 from tihdp.config import ConfigError, load_task
-from tihdp.config.schema import LayerConfig, ScriptedTeamConfig
+from tihdp.config.schema import LayerConfig, ScriptedPolicyConfig
 from tihdp.config.validate import check_rules
 from tihdp.control.commands import NUM_COMMANDS
 from tihdp.control.scripted import IDLE, target_push_commands
@@ -65,9 +65,8 @@ def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_for_its_target(
         runner.henv.select(runner.alg_hi.act(runner.henv.observe_hi()))
         h.has_target[0, 0] = False  # a robot without a target idles
         lo = runner.henv.observe_lo(teacher=True)
-        team = ScriptedTeamConfig()
-        expected = target_push_commands(team, env.physics.disc.radius, runner.henv.state, h.target, h.has_target,
-                                        careful=True, spacing=team.spacing)
+        expected = target_push_commands(ScriptedPolicyConfig(), env.physics.disc.radius, runner.henv.state, h.target,
+                                        h.has_target, careful=True)
         assert torch.equal(lo[TEACHER_GROUP], expected.reshape(-1, 1).float())
         assert lo[TEACHER_GROUP][0, 0] == IDLE and TEACHER_GROUP not in runner.henv.observe_lo().keys()
     finally:

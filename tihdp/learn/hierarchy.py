@@ -44,6 +44,7 @@ from tihdp.config.schema import (
     TARGETS,
     MethodConfig,
     RewardConfig,
+    ScriptedPolicyConfig,
     ScriptedTeamConfig,
 )
 from tihdp.control.commands import NUM_COMMANDS, STOP
@@ -270,13 +271,12 @@ class HierarchicalEnv:
     def observe_lo(self, teacher: bool = False) -> TensorDict:
         """pi_lo's observation groups of the current state and l* (:meth:`Hierarchy.observe_lo`); with ``teacher``
         also :data:`~tihdp.learn.models.TEACHER_GROUP`, the scripted pusher's command for each robot's l*
-        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings): robots
-        that share l* push it abreast, with the scripted team's spacing."""
+        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings)."""
         obs = self.hierarchy.observe_lo(self.state)
         if teacher:
-            h, cfg = self.hierarchy, ScriptedTeamConfig()
-            command = target_push_commands(cfg, self.env.physics.disc.radius, self.state, h.target, h.has_target,
-                                           careful=True, spacing=cfg.spacing)
+            h = self.hierarchy
+            command = target_push_commands(ScriptedPolicyConfig(), self.env.physics.disc.radius, self.state,
+                                           h.target, h.has_target, careful=True)
             obs[TEACHER_GROUP] = h.to_agents(command.float().unsqueeze(-1))
         return obs
 
