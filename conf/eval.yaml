@@ -29,9 +29,9 @@ hydra:
     batch_progress:         # a status line after each job of a multirun (tihdp/cli/batch.py)
       _target_: tihdp.cli.batch.BatchProgress
   run:
-    dir: runs/eval/${hydra:runtime.choices.task}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/eval/${hydra:runtime.choices.task}/${now:%Y-%m-%d_%H-%M-%S-%f}
   sweep:
-    dir: runs/eval-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/eval-multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
     subdir: ${hydra:job.num}_${hydra:runtime.choices.task}
   job:
     chdir: false

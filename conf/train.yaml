@@ -22,9 +22,9 @@ hydra:
     batch_progress:         # a status line after each job of a multirun (tihdp/cli/batch.py)
       _target_: tihdp.cli.batch.BatchProgress
   run:
-    dir: runs/train/${hydra:runtime.choices.task}/${hydra:runtime.choices.method}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/train/${hydra:runtime.choices.task}/${hydra:runtime.choices.method}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S-%f}
   sweep:
-    dir: runs/train-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/train-multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
     subdir: ${hydra:job.num}_${hydra:runtime.choices.method}_seed${seed}
   job:
     chdir: false

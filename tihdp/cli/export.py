@@ -41,7 +41,7 @@ def register() -> None:
         "defaults": ["_self_", {"override hydra/job_logging": "disabled"},
                      {"override hydra/hydra_logging": "disabled"}],
         "checkpoint": None, "out": None,
-        "hydra": {"run": {"dir": "runs/export/${now:%Y-%m-%d_%H-%M-%S}"}, "output_subdir": None,
+        "hydra": {"run": {"dir": "runs/export/${now:%Y-%m-%d_%H-%M-%S-%f}"}, "output_subdir": None,
                   "job": {"chdir": False}},
     })
 
