@@ -6,6 +6,7 @@ import re
 from datetime import datetime, timedelta
 
 import pytest
+from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
 from tihdp.cli import export
@@ -21,8 +22,6 @@ def _templates() -> list:
         out += [pytest.param(f"{name} run.dir", hydra["run"]["dir"], id=f"{name}-run"),
                 pytest.param(f"{name} sweep.dir", hydra["sweep"]["dir"], id=f"{name}-sweep")]
     export.register()
-    from hydra.core.config_store import ConfigStore
-
     node = OmegaConf.to_container(ConfigStore.instance().load("export.yaml").node)
     return out + [pytest.param("export run.dir", node["hydra"]["run"]["dir"], id="export-run")]
 
