@@ -13,8 +13,9 @@ of env b, for both layers (:meth:`Hierarchy.to_agents`). Observation groups (Ten
   input of any network). Shape: (B * N, K + 2).
 - ``lo_actor``: o_lo of paper IV-B-3 for the current target l*. Shape: (B * N, F_lo).
 - ``lo_critic``: o_lo plus the global state and the allocation state.
-- ``lo_teacher`` (training with ``algo.lo.ppo.teacher_coef`` > 0): the scripted pusher's command for each robot's
-  l* (:data:`~tihdp.learn.models.TEACHER_GROUP`; not an input of any network). Shape: (B * N, 1).
+- ``lo_teacher`` (training with ``algo.lo.ppo.teacher_coef`` > 0): the scripted pusher's command for each robot
+  whose l* is a light disc, :data:`~tihdp.learn.models.NO_LABEL` for the others
+  (:data:`~tihdp.learn.models.TEACHER_GROUP`; not an input of any network). Shape: (B * N, 1).
 
 One control step: :meth:`HierarchicalEnv.observe_hi` -> pi_hi acts -> :meth:`HierarchicalEnv.select` (priorities,
 l*) -> :meth:`HierarchicalEnv.observe_lo` -> pi_lo acts -> :meth:`HierarchicalEnv.step` (commands to the env,
@@ -47,12 +48,13 @@ from tihdp.config.schema import (
     ScriptedPolicyConfig,
     ScriptedTeamConfig,
 )
+from tihdp.config.task_schema import WEIGHT_CLASSES
 from tihdp.control.commands import NUM_COMMANDS, STOP
 from tihdp.control.observation import robot_control_obs
 from tihdp.control.reward import ControlRewardScales, robot_control_reward
 from tihdp.control.scripted import ScriptedTeam, target_push_commands
 from tihdp.learn.adapter import episode_log, global_state
-from tihdp.learn.models import BITS_GROUP, TEACHER_GROUP
+from tihdp.learn.models import BITS_GROUP, NO_LABEL, TEACHER_GROUP
 from tihdp.sim.state import TransportState
 
 
@@ -271,12 +273,17 @@ class HierarchicalEnv:
     def observe_lo(self, teacher: bool = False) -> TensorDict:
         """pi_lo's observation groups of the current state and l* (:meth:`Hierarchy.observe_lo`); with ``teacher``
         also :data:`~tihdp.learn.models.TEACHER_GROUP`, the scripted pusher's command for each robot's l*
-        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings)."""
+        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings) where l* is a
+        light disc, which one robot moves alone, and :data:`~tihdp.learn.models.NO_LABEL` where it is not or where
+        the robot has no target: a medium disc is left to PPO. The class is read for the label only; no network
+        sees it."""
         obs = self.hierarchy.observe_lo(self.state)
         if teacher:
             h = self.hierarchy
             command = target_push_commands(ScriptedPolicyConfig(), self.env.physics.disc.radius, self.state,
                                            h.target, h.has_target, careful=True)
+            light = torch.gather(self.state.object_class, 1, h.target) == WEIGHT_CLASSES.index("light")
+            command = torch.where(light & h.has_target, command, NO_LABEL)
             obs[TEACHER_GROUP] = h.to_agents(command.float().unsqueeze(-1))
         return obs
 

@@ -22,6 +22,8 @@ BITS_GROUP = "hi_bits"
 TEACHER_GROUP = "lo_teacher"
 """The observation group of the scripted pusher's command for each robot's l* (pi_lo's teacher; not an input of any
 network)."""
+NO_LABEL = -1
+"""The teacher's value for a robot-step it does not label; :class:`~tihdp.learn.ppo.TeacherLoss` skips it."""
 
 
 class _MaskedBits:

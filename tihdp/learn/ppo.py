@@ -17,7 +17,7 @@ import torch
 from rsl_rl.algorithms import PPO
 from rsl_rl.utils import unpad_trajectories
 
-from tihdp.learn.models import TEACHER_GROUP
+from tihdp.learn.models import NO_LABEL, TEACHER_GROUP
 
 
 class ActorCriticOptimizer:
@@ -53,7 +53,8 @@ class ActorCriticOptimizer:
 
 
 class TeacherLoss:
-    """The actor's cross-entropy to a teacher's action, -log pi(a_teacher | o), averaged over a mini-batch.
+    """The actor's cross-entropy to a teacher's action, -log pi(a_teacher | o), averaged over the mini-batch's
+    samples that the teacher labels (:data:`NO_LABEL` where it does not).
 
     The teacher's action is stored with the rollout as the observation group :data:`TEACHER_GROUP`, which no
     network reads. rsl-rl's PPO adds one auxiliary actor loss per mini-batch, ``mirror_loss_coeff *
@@ -72,11 +73,13 @@ class TeacherLoss:
         """Leave the mini-batch as it is."""
 
     def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
-        """The mean of -log pi(teacher's action) over the mini-batch's samples."""
+        """The mean of -log pi(teacher's action) over the mini-batch's labelled samples (0 if none is)."""
         teacher = batch.observations[TEACHER_GROUP][:original_batch_size]
         if actor.is_recurrent:  # padded trajectories, as the recurrent actor's output is not
             teacher = unpad_trajectories(teacher, batch.masks)
-        return -actor.get_output_log_prob(teacher).mean()
+        labelled = (teacher != NO_LABEL).squeeze(-1)
+        log_prob = actor.get_output_log_prob(torch.where(teacher == NO_LABEL, 0, teacher))
+        return -(log_prob * labelled).sum() / labelled.sum().clamp(min=1)
 
 
 class SplitPPO(PPO):
