@@ -164,7 +164,8 @@ class PPOConfig:
     entropy_coef: float = _f(0.01, "entropy bonus", ge=0.0)
     max_grad_norm: float = _f(1.0, "gradient clipping", gt=0.0)
     teacher_coef: float = _f(0.0, "weight of the cross-entropy between the actor and the scripted pusher's command "
-                                  "for the robot's l*, added to each mini-batch's loss (pi_lo only; docs/method.md)",
+                                  "where the robot's l* is a light disc, added to each mini-batch's loss (pi_lo "
+                                  "only; docs/method.md)",
                              ge=0.0)
     use_clipped_value_loss: bool = _f(False, "rsl-rl's clipped value loss: clip_param (in return units) around the "
                                              "rollout values; off, since returns run to tens and the clip would "
@@ -205,7 +206,7 @@ def _hi_layer() -> LayerConfig:
 
 
 def _lo_layer() -> LayerConfig:
-    # pi_lo learns from the scripted pusher's command for its l* beside PPO, at a fixed rate: the teacher's pull
+    # pi_lo learns from the scripted pusher's command for a light l* beside PPO, at a fixed rate: the teacher's pull
     # is a KL that the adaptive schedule would answer by holding the rate at its lower bound (docs/method.md)
     return LayerConfig(ppo=PPOConfig(schedule="fixed", teacher_coef=1.0))
 

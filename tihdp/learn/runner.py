@@ -61,7 +61,7 @@ class HierarchicalRunner:
                                 algo.num_steps_per_env, self.device,
                                 init_p=hi_init_p(cfg.method, task.num_nearest_objects))
         self.teacher = algo.lo.ppo.teacher_coef > 0
-        """pi_lo's observations hold the scripted pusher's command for l*, which its teacher term reads."""
+        """pi_lo's observations hold the scripted pusher's command for a light l*, which its teacher term reads."""
         self.alg_lo = build_ppo(henv.observe_lo(self.teacher), "lo", agents, 1, algo.lo, "categorical", 9,
                                 algo.num_steps_per_env, self.device)
         self.oracle = algo.targets == "oracle"
