@@ -37,6 +37,15 @@ def _teacher_prob(alg, obs, teacher) -> float:
         return alg.actor.get_output_log_prob(teacher).exp().mean().item()
 
 
+def _update_on_equal_rewards(alg, obs) -> dict:
+    """One PPO update of four steps that all pay 1: the surrogate has nothing to follow."""
+    for _ in range(4):
+        alg.act(obs)
+        alg.process_env_step(obs, torch.ones(32), torch.zeros(32), {})
+    alg.compute_returns(obs)
+    return alg.update()
+
+
 @pytest.mark.parametrize("coef", [0.0, 1.0])
 def test_an_update_pulls_the_actor_towards_the_teacher_s_command_only_with_the_term(coef):
     """Equal rewards leave PPO's surrogate nothing to follow: only the teacher term moves the actor, towards the
@@ -44,11 +53,7 @@ def test_an_update_pulls_the_actor_towards_the_teacher_s_command_only_with_the_t
     teacher = torch.randint(NUM_COMMANDS, (32, 1)).float()
     alg, obs = _ppo(coef, teacher)
     before = _teacher_prob(alg, obs, teacher)
-    for _ in range(4):
-        alg.act(obs)
-        alg.process_env_step(obs, torch.ones(32), torch.zeros(32), {})
-    alg.compute_returns(obs)
-    loss = alg.update()
+    loss = _update_on_equal_rewards(alg, obs)
     after = _teacher_prob(alg, obs, teacher)
     if coef:
         assert after > 1.3 * before
@@ -73,11 +78,7 @@ def test_samples_without_a_label_add_nothing_to_the_teacher_term():
     unlabelled = torch.full_like(teacher, NO_LABEL)
     alg, obs = _ppo(1.0, unlabelled)
     before = _teacher_prob(alg, obs, teacher)
-    for _ in range(4):
-        alg.act(obs)
-        alg.process_env_step(obs, torch.ones(32), torch.zeros(32), {})
-    alg.compute_returns(obs)
-    loss = alg.update()
+    loss = _update_on_equal_rewards(alg, obs)
     assert loss["teacher"] == 0.0 and abs(_teacher_prob(alg, obs, teacher) - before) < 0.01
 
 
