@@ -7,9 +7,8 @@ import pytest
 import torch
 
 from tihdp.config import ScriptedTeamConfig, load_task
-from tihdp.control.scripted import FORWARD, ScriptedTeam, abreast_offsets, target_push_commands, team_assignment
+from tihdp.control.scripted import ScriptedTeam, team_assignment
 from tihdp.eval.rollout import run_episodes
-from tihdp.sim.robot import chassis
 from tihdp.sim.state import TransportState
 from tihdp.sim.vec.env import TransportVecEnv
 
@@ -118,35 +117,3 @@ def test_team_numbers_do_not_depend_on_parallelism(physics):
     one = _rollout(task, physics, episodes=3, num_envs=1)
     many = _rollout(task, physics, episodes=3, num_envs=2, workers=2)
     assert one["per_episode"] == many["per_episode"]
-
-
-def test_robots_sharing_a_target_push_abreast_in_the_order_they_stand():
-    # disc at the origin, goal along +x: a robot's lateral position is its y. Robots 0 and 2 share object 0
-    # (robot 2 stands to the left), robot 1 has object 1 alone, robot 3 has no target
-    pos = torch.tensor([[[-0.5, -0.1], [1.0, 1.0], [-0.5, 0.2], [0.0, 3.0]]])
-    disc, goal = torch.zeros(1, 4, 2), torch.tensor([[[2.0, 0.0]] * 4])
-    target, has = torch.tensor([[0, 1, 0, 0]]), torch.tensor([[True, True, True, False]])
-    offset, shared = abreast_offsets(pos, disc, goal, target, has, 0.32)
-    assert torch.allclose(offset, torch.tensor([[-0.16, 0.0, 0.16, 0.0]]))
-    assert shared.tolist() == [[True, False, True, False]]
-    # three robots on one object spread over three lines; with the goal along -x, left and right swap
-    offset, _ = abreast_offsets(pos[:, [0, 2, 3]], disc[:, :3], -goal[:, :3], torch.zeros(1, 3, dtype=torch.long),
-                                torch.ones(1, 3, dtype=torch.bool), 0.32)
-    assert torch.allclose(offset, torch.tensor([[0.32, 0.0, -0.32]]))
-    # no spacing: everyone on the centre line
-    assert torch.equal(abreast_offsets(pos, disc, goal, target, has, 0.0)[0], torch.zeros(1, 4))
-
-
-def test_a_robot_sharing_its_target_keeps_a_push_under_way(physics):
-    # disc at the origin, goal along +x. Robot 0 has its front at the rim, 0.12 m right of the left push line
-    # (0.16 m; the tolerance is 0.08, twice it 0.16); robot 1 stands behind to the right. Sharing the disc, robot 0
-    # drives on; alone (its line the centre line, 0.28 m off) it turns back to line up again
-    r, half = physics.disc.radius, chassis().half_length
-    pose = torch.tensor([[[-(r + half + 0.01), 0.16 + 0.12, 0.0], [-1.5, -0.6, 0.0]]])
-    state = TransportState(pose, torch.zeros(1, 2, 3), torch.zeros(1, 2, 2), torch.zeros(1, 2, 2),
-                           torch.tensor([[[2.0, 0.0], [0.0, 3.0]]]), torch.zeros(1, 2, dtype=torch.long),
-                           torch.ones(1, 2), torch.zeros(1, 2, dtype=torch.bool))
-    has = torch.ones(1, 2, dtype=torch.bool)
-    shared = target_push_commands(ScriptedTeamConfig(), r, state, torch.tensor([[0, 0]]), has, True, 0.32)
-    alone = target_push_commands(ScriptedTeamConfig(), r, state, torch.tensor([[0, 1]]), has, True, 0.32)
-    assert shared[0, 0] // 3 == FORWARD and alone[0, 0] // 3 != FORWARD

@@ -1,5 +1,5 @@
-"""pi_lo's teacher term: the scripted pusher's command for a light or a shared medium l* in pi_lo's observations,
-and the cross-entropy to it in each PPO mini-batch (algo.lo.ppo.teacher_coef)."""
+"""pi_lo's teacher term: the scripted pusher's command for a light l* in pi_lo's observations, and the cross-entropy
+to it in each PPO mini-batch (algo.lo.ppo.teacher_coef)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from learn_helpers import make_runner, small_cfg
 from tensordict import TensorDict
 
 from tihdp.config import ConfigError, load_task
-from tihdp.config.schema import LayerConfig, ScriptedPolicyConfig, ScriptedTeamConfig
+from tihdp.config.schema import LayerConfig, ScriptedPolicyConfig
 from tihdp.config.task_schema import WEIGHT_CLASSES
 from tihdp.config.validate import check_rules
 from tihdp.control.commands import NUM_COMMANDS
@@ -82,9 +82,9 @@ def test_samples_without_a_label_add_nothing_to_the_teacher_term():
     assert loss["teacher"] == 0.0 and abs(_teacher_prob(alg, obs, teacher) - before) < 0.01
 
 
-def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_for_a_light_or_a_shared_medium_target():
-    """Labelled: a robot whose l* is a light disc (the centre-line push), and robots that share a medium l* (the
-    push abreast). Not labelled: a robot alone on the medium disc, one on the heavy disc, one without a target."""
+def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_where_its_target_is_light():
+    """Labelled: a robot whose l* is a light disc. Not labelled: one whose l* is the medium or the heavy disc, and
+    one without a target."""
     cfg = small_cfg(TASK, "tihdp")
     cfg.algo.lo.ppo.teacher_coef = 1.0
     runner, env = make_runner(TASK, "tihdp", cfg=cfg)
@@ -95,15 +95,14 @@ def test_pi_lo_s_observation_holds_the_scripted_pusher_s_command_for_a_light_or_
         light, medium, heavy = (classes.index(WEIGHT_CLASSES.index(c)) for c in WEIGHT_CLASSES)
         h.target, h.has_target = h.target.clone(), torch.ones_like(h.has_target)
         h.target[0] = torch.tensor([medium, light, heavy])
-        h.target[1] = torch.tensor([medium, medium, light])
-        h.has_target[1, 2] = False
+        h.has_target[1, 0] = False
         lo = runner.henv.observe_lo(teacher=True)
-        radius, team = env.physics.disc.radius, ScriptedTeamConfig()
-        centre = target_push_commands(ScriptedPolicyConfig(), radius, state, h.target, h.has_target, careful=True)
-        abreast = target_push_commands(team, radius, state, h.target, h.has_target, careful=True,
-                                       spacing=team.spacing)
-        label = lo[TEACHER_GROUP][:6, 0].tolist()
-        assert label == [NO_LABEL, centre[0, 1], NO_LABEL, abreast[1, 0], abreast[1, 1], NO_LABEL]
+        push = target_push_commands(ScriptedPolicyConfig(), env.physics.disc.radius, state, h.target, h.has_target,
+                                    careful=True)
+        taught = (torch.gather(state.object_class, 1, h.target) == WEIGHT_CLASSES.index("light")) & h.has_target
+        assert torch.equal(lo[TEACHER_GROUP], torch.where(taught, push, NO_LABEL).reshape(-1, 1).float())
+        assert lo[TEACHER_GROUP][:3, 0].tolist() == [NO_LABEL, push[0, 1], NO_LABEL]
+        assert lo[TEACHER_GROUP][3, 0] == NO_LABEL
         assert TEACHER_GROUP not in runner.henv.observe_lo().keys()
     finally:
         env.close()

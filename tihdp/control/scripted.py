@@ -91,46 +91,12 @@ def push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, pose: torch.Ten
 
 
 def target_push_commands(cfg: ScriptedPolicyConfig, disc_radius: float, state: TransportState,
-                         target: torch.Tensor, has_target: torch.Tensor, careful: bool = False,
-                         spacing: float = 0.0) -> torch.Tensor:
-    """:func:`push_commands` of every robot for its own target object; a robot without a target idles.
-
-    With ``spacing`` > 0 robots that share a target push abreast: ranked by their lateral position across that
-    object's push line, the k robots on one object take the offsets ``(rank - (k - 1) / 2) * spacing``, so that
-    the leftmost takes the leftmost line (two robots: -spacing/2 and +spacing/2; a robot alone: 0). And a robot
-    that shares its target and has its front at the rim (within 2 cm) keeps its push under way, as ``hold`` of
-    :func:`push_commands` does: its partner's push turns the disc under it, and backing off to line up again
-    would leave the partner alone. With ``spacing`` 0 every robot pushes alone, on the centre line.
-
-    target, has_target: Shapes: (B, N). Returns command indices of shape (B, N).
-    """
-    pos = state.robot_pose[..., :2]
-    disc, goal = _gather(state.object_pos, target), _gather(state.goal_pos, target)
-    offset, shared = abreast_offsets(pos, disc, goal, target, has_target, spacing)
-    u, _ = _push_axes(disc, goal)
-    at_rim = ((pos - disc) * u).sum(-1) > -(disc_radius + HALF_LENGTH + 0.02)
-    hold = shared & at_rim & (spacing > 0)
-    command, _ = push_commands(cfg, disc_radius, state.robot_pose, disc, goal, offset, careful, hold)
+                         target: torch.Tensor, has_target: torch.Tensor, careful: bool = False) -> torch.Tensor:
+    """:func:`push_commands` of every robot for its own target object, with no offset; a robot without a target
+    idles. target, has_target: Shapes: (B, N). Returns command indices of shape (B, N)."""
+    command, _ = push_commands(cfg, disc_radius, state.robot_pose, _gather(state.object_pos, target),
+                               _gather(state.goal_pos, target), torch.zeros_like(state.robot_pose[..., 0]), careful)
     return torch.where(has_target, command, torch.full_like(command, IDLE))
-
-
-def abreast_offsets(pos: torch.Tensor, disc: torch.Tensor, goal: torch.Tensor, target: torch.Tensor,
-                    has_target: torch.Tensor, spacing: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """Lateral push-line offsets of robots sharing a target (:func:`target_push_commands`).
-
-    pos, disc, goal: Each robot's position, its target's centre and that target's goal. Shapes: (B, N, 2).
-    target, has_target: Shapes: (B, N). Returns the offsets (m) and whether another robot shares the target,
-    both of shape (B, N).
-    """
-    _, u_perp = _push_axes(disc, goal)
-    lateral = ((pos - disc) * u_perp).sum(-1)  # (B, N)
-    same = (target.unsqueeze(-1) == target.unsqueeze(-2)) & has_target.unsqueeze(-1) & has_target.unsqueeze(-2)
-    index = torch.arange(target.shape[-1])
-    left_of = (lateral.unsqueeze(-1) > lateral.unsqueeze(-2)) | \
-        ((lateral.unsqueeze(-1) == lateral.unsqueeze(-2)) & (index.unsqueeze(-1) > index.unsqueeze(-2)))
-    rank = (same & left_of).sum(-1)  # robots on the same target to this robot's right
-    count = same.sum(-1).clamp(min=1)
-    return (rank - (count - 1) / 2) * spacing, count > 1
 
 
 def _push_axes(disc: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

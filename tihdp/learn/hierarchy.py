@@ -273,24 +273,17 @@ class HierarchicalEnv:
     def observe_lo(self, teacher: bool = False) -> TensorDict:
         """pi_lo's observation groups of the current state and l* (:meth:`Hierarchy.observe_lo`); with ``teacher``
         also :data:`~tihdp.learn.models.TEACHER_GROUP`, the scripted pusher's command for each robot's l*
-        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant): on the centre line where l*
-        is a light disc, which one robot moves alone; abreast, with the scripted team's spacing, where l* is a
-        medium disc that another robot's l* is too; :data:`~tihdp.learn.models.NO_LABEL` elsewhere (a medium disc
-        pushed alone, the heavy disc, no target), which is left to PPO. The class is read for the label only; no
-        network sees it."""
+        (:func:`~tihdp.control.scripted.target_push_commands`, its careful variant, default settings) where l* is a
+        light disc, which one robot moves alone, and :data:`~tihdp.learn.models.NO_LABEL` where it is not or where
+        the robot has no target: a medium disc is left to PPO. The class is read for the label only; no network
+        sees it."""
         obs = self.hierarchy.observe_lo(self.state)
         if teacher:
-            h, radius, team = self.hierarchy, self.env.physics.disc.radius, ScriptedTeamConfig()
-            centre = target_push_commands(ScriptedPolicyConfig(), radius, self.state, h.target, h.has_target,
-                                          careful=True)
-            abreast = target_push_commands(team, radius, self.state, h.target, h.has_target, careful=True,
-                                           spacing=team.spacing)
-            classes = self.state.object_class
-            cls = torch.gather(classes, 1, h.target)
-            light = h.has_target & (cls == WEIGHT_CLASSES.index("light"))
-            medium = h.has_target & (cls == WEIGHT_CLASSES.index("medium")) & ~understaffed(h.target, h.has_target,
-                                                                                             classes)
-            command = torch.where(light, centre, torch.where(medium, abreast, NO_LABEL))
+            h = self.hierarchy
+            command = target_push_commands(ScriptedPolicyConfig(), self.env.physics.disc.radius, self.state,
+                                           h.target, h.has_target, careful=True)
+            light = torch.gather(self.state.object_class, 1, h.target) == WEIGHT_CLASSES.index("light")
+            command = torch.where(light & h.has_target, command, NO_LABEL)
             obs[TEACHER_GROUP] = h.to_agents(command.float().unsqueeze(-1))
         return obs
 
